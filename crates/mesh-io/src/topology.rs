@@ -1,0 +1,201 @@
+//! Vertex adjacency (CSR) and connected components.
+
+use crate::Mesh;
+
+/// The undirected vertex graph of a mesh in compressed sparse row form: the neighbours of
+/// vertex `i` are `neighbors[offsets[i]..offsets[i+1]]`, sorted ascending, without
+/// duplicates and without `i` itself.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct VertexGraph {
+    /// Row offsets, length #vertices + 1.
+    pub offsets: Vec<usize>,
+    /// Column indices.
+    pub neighbors: Vec<u32>,
+}
+
+impl VertexGraph {
+    /// Builds the graph from the mesh's triangle edges. O(#triangles log) time.
+    pub fn new(mesh: &Mesh) -> Self {
+        let n = mesh.n_vertices();
+        let mut deg = vec![0usize; n + 1];
+        for t in &mesh.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+                if a != b {
+                    deg[a] += 1;
+                    deg[b] += 1;
+                }
+            }
+        }
+        let mut offsets = vec![0usize; n + 1];
+        for i in 0..n {
+            offsets[i + 1] = offsets[i] + deg[i];
+        }
+        let mut fill = offsets.clone();
+        let mut nb = vec![0u32; offsets[n]];
+        for t in &mesh.triangles {
+            for k in 0..3 {
+                let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+                if a != b {
+                    nb[fill[a]] = b as u32;
+                    fill[a] += 1;
+                    nb[fill[b]] = a as u32;
+                    fill[b] += 1;
+                }
+            }
+        }
+        // sort and dedup each row, compacting in place
+        let mut out_off = vec![0usize; n + 1];
+        let mut w = 0usize;
+        for i in 0..n {
+            let row = &mut nb[offsets[i]..offsets[i + 1]];
+            row.sort_unstable();
+            let mut last = u32::MAX;
+            let start = offsets[i];
+            let len = row.len();
+            for r in 0..len {
+                let v = nb[start + r];
+                if v != last {
+                    nb[w] = v;
+                    w += 1;
+                    last = v;
+                }
+            }
+            out_off[i + 1] = w;
+        }
+        nb.truncate(w);
+        VertexGraph { offsets: out_off, neighbors: nb }
+    }
+
+    /// Number of vertices.
+    pub fn n_vertices(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// Neighbours of vertex `i`.
+    #[inline]
+    pub fn neighbors(&self, i: usize) -> &[u32] {
+        &self.neighbors[self.offsets[i]..self.offsets[i + 1]]
+    }
+
+    /// Number of neighbours of vertex `i`.
+    #[inline]
+    pub fn degree(&self, i: usize) -> usize {
+        self.offsets[i + 1] - self.offsets[i]
+    }
+
+    /// Number of undirected edges.
+    pub fn n_edges(&self) -> usize {
+        self.neighbors.len() / 2
+    }
+}
+
+/// Connected components of a graph given by CSR `offsets`/`neighbors`: returns
+/// `(component id per vertex, number of components)`; ids are numbered in order of the
+/// smallest vertex of each component.
+pub fn csr_components(offsets: &[usize], neighbors: &[u32]) -> (Vec<u32>, usize) {
+    let n = offsets.len().saturating_sub(1);
+    let mut comp = vec![u32::MAX; n];
+    let mut stack = Vec::new();
+    let mut c = 0u32;
+    for s in 0..n {
+        if comp[s] != u32::MAX {
+            continue;
+        }
+        comp[s] = c;
+        stack.push(s);
+        while let Some(v) = stack.pop() {
+            for &u in &neighbors[offsets[v]..offsets[v + 1]] {
+                if comp[u as usize] == u32::MAX {
+                    comp[u as usize] = c;
+                    stack.push(u as usize);
+                }
+            }
+        }
+        c += 1;
+    }
+    (comp, c as usize)
+}
+
+/// Connected components of the mesh's vertex graph (isolated vertices are their own
+/// component): `(component id per vertex, count)`.
+pub fn vertex_components(graph: &VertexGraph) -> (Vec<u32>, usize) {
+    csr_components(&graph.offsets, &graph.neighbors)
+}
+
+/// For each triangle, its neighbours across shared edges (triangles sharing two vertices),
+/// in CSR form `(offsets, neighbors)`. Non-manifold edges connect all their triangles.
+pub fn triangle_adjacency(mesh: &Mesh) -> (Vec<usize>, Vec<u32>) {
+    let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(mesh.n_triangles() * 3);
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            if a != b {
+                edges.push((a.min(b), a.max(b), t as u32));
+            }
+        }
+    }
+    edges.sort_unstable();
+    let nt = mesh.n_triangles();
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
+            j += 1;
+        }
+        for a in i..j {
+            for b in a + 1..j {
+                if edges[a].2 != edges[b].2 {
+                    pairs.push((edges[a].2, edges[b].2));
+                    pairs.push((edges[b].2, edges[a].2));
+                }
+            }
+        }
+        i = j;
+    }
+    pairs.sort_unstable();
+    pairs.dedup();
+    let mut offsets = vec![0usize; nt + 1];
+    for &(a, _) in &pairs {
+        offsets[a as usize + 1] += 1;
+    }
+    for t in 0..nt {
+        offsets[t + 1] += offsets[t];
+    }
+    (offsets, pairs.into_iter().map(|p| p.1).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_tets() -> Mesh {
+        let mut v = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut t = vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
+        for i in 0..4 {
+            v.push([v[i][0] + 5.0, v[i][1], v[i][2]]);
+        }
+        for i in 0..4 {
+            let x: [u32; 3] = t[i];
+            t.push(x.map(|k| k + 4));
+        }
+        Mesh::from_triangles(v, t).unwrap()
+    }
+
+    #[test]
+    fn tetra_graph_is_complete_and_components_split() {
+        let m = two_tets();
+        let g = VertexGraph::new(&m);
+        assert_eq!(g.n_edges(), 12);
+        assert_eq!(g.neighbors(0), &[1, 2, 3]);
+        assert_eq!(g.neighbors(5), &[4, 6, 7]);
+        let (c, n) = vertex_components(&g);
+        assert_eq!(n, 2);
+        assert_eq!(c[3], 0);
+        assert_eq!(c[4], 1);
+        let (off, nb) = triangle_adjacency(&m);
+        assert_eq!(off[1] - off[0], 3);
+        assert!(nb[off[0]..off[1]].iter().all(|&x| x < 4));
+    }
+}
