@@ -54,14 +54,24 @@ pub enum MeshError {
 impl MeshError {
     /// An I/O error on `file`.
     pub fn io(file: &str, source: std::io::Error) -> Self {
-        MeshError::Io { file: file.to_string(), source }
+        MeshError::Io {
+            file: file.to_string(),
+            source,
+        }
     }
     /// A parse error at `at` in `file`.
     pub fn parse(file: &str, at: Location, what: impl Into<String>) -> Self {
-        MeshError::Parse { file: file.to_string(), at, what: what.into() }
+        MeshError::Parse {
+            file: file.to_string(),
+            at,
+            what: what.into(),
+        }
     }
     /// A whole-file problem.
     pub fn invalid(file: &str, what: impl Into<String>) -> Self {
-        MeshError::Invalid { file: file.to_string(), what: what.into() }
+        MeshError::Invalid {
+            file: file.to_string(),
+            what: what.into(),
+        }
     }
 }

@@ -8,7 +8,11 @@ pub(crate) fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 #[inline]
 pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
 }
 #[inline]
 pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -28,7 +32,9 @@ pub fn triangle_cross(mesh: &Mesh, t: usize) -> [f64; 3] {
 
 /// Triangle areas `|(b - a) x (c - a)| / 2`, in squared mesh units; length = #triangles.
 pub fn face_areas(mesh: &Mesh) -> Vec<f64> {
-    (0..mesh.n_triangles()).map(|t| 0.5 * norm(triangle_cross(mesh, t))).collect()
+    (0..mesh.n_triangles())
+        .map(|t| 0.5 * norm(triangle_cross(mesh, t)))
+        .collect()
 }
 
 /// Unit triangle normals (right-hand rule on the stored order); a zero-area triangle gets
@@ -99,5 +105,7 @@ pub fn bounding_box(mesh: &Mesh) -> Option<([f64; 3], [f64; 3])> {
 
 /// Length of the bounding box diagonal (0 for an empty mesh).
 pub fn bbox_diagonal(mesh: &Mesh) -> f64 {
-    bounding_box(mesh).map(|(lo, hi)| norm(sub(hi, lo))).unwrap_or(0.0)
+    bounding_box(mesh)
+        .map(|(lo, hi)| norm(sub(hi, lo)))
+        .unwrap_or(0.0)
 }

@@ -11,13 +11,13 @@
 
 pub mod error;
 pub mod geometry;
-// pub mod obj;
+pub mod obj;
 pub mod off;
-// pub mod ply;
-// pub mod report;
+pub mod ply;
+pub mod report;
 pub mod seg;
 pub mod topology;
-// pub mod vtk;
+pub mod vtk;
 
 pub use error::MeshError;
 pub use geometry::{face_areas, face_normals, vertex_areas, vertex_normals};
@@ -48,9 +48,17 @@ impl Mesh {
     ///
     /// # Errors
     /// [`MeshError::Invalid`] when a coordinate is not finite or an index is out of range.
-    pub fn from_triangles(vertices: Vec<[f64; 3]>, triangles: Vec<[u32; 3]>) -> Result<Self, MeshError> {
+    pub fn from_triangles(
+        vertices: Vec<[f64; 3]>,
+        triangles: Vec<[u32; 3]>,
+    ) -> Result<Self, MeshError> {
         let n = triangles.len();
-        let m = Mesh { vertices, triangles, source_face: (0..n as u32).collect(), n_input_faces: n };
+        let m = Mesh {
+            vertices,
+            triangles,
+            source_face: (0..n as u32).collect(),
+            n_input_faces: n,
+        };
         m.validate("<memory>")?;
         Ok(m)
     }
@@ -73,18 +81,30 @@ impl Mesh {
         let nv = self.vertices.len();
         for (i, v) in self.vertices.iter().enumerate() {
             if !v.iter().all(|c| c.is_finite()) {
-                return Err(MeshError::invalid(name, format!("vertex {i} has a non-finite coordinate")));
+                return Err(MeshError::invalid(
+                    name,
+                    format!("vertex {i} has a non-finite coordinate"),
+                ));
             }
         }
         if self.source_face.len() != self.triangles.len() {
-            return Err(MeshError::invalid(name, "source_face length differs from triangle count"));
+            return Err(MeshError::invalid(
+                name,
+                "source_face length differs from triangle count",
+            ));
         }
         for (t, tri) in self.triangles.iter().enumerate() {
             if tri.iter().any(|&i| i as usize >= nv) {
-                return Err(MeshError::invalid(name, format!("triangle {t} has a vertex index >= {nv}")));
+                return Err(MeshError::invalid(
+                    name,
+                    format!("triangle {t} has a vertex index >= {nv}"),
+                ));
             }
             if self.source_face[t] as usize >= self.n_input_faces {
-                return Err(MeshError::invalid(name, format!("triangle {t} names input face out of range")));
+                return Err(MeshError::invalid(
+                    name,
+                    format!("triangle {t} names input face out of range"),
+                ));
             }
         }
         Ok(())
@@ -125,9 +145,15 @@ pub fn read_with_bytes(path: &Path) -> Result<(Mesh, Vec<u8>), MeshError> {
     if path.is_dir() {
         return Err(MeshError::invalid(&name, "is a directory, not a mesh file"));
     }
-    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).unwrap_or_default();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+        .unwrap_or_default();
     let parse: fn(&str, &[u8]) -> Result<Mesh, MeshError> = match ext.as_str() {
         "off" => off::parse,
+        "obj" => obj::parse,
+        "ply" => ply::parse,
         _ => {
             return Err(MeshError::invalid(
                 &name,
@@ -151,7 +177,10 @@ pub fn read_with_bytes(path: &Path) -> Result<(Mesh, Vec<u8>), MeshError> {
 /// [`MeshError::Io`] naming `path`.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), MeshError> {
     let name = path.display().to_string();
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let file_name = path.file_name().and_then(|f| f.to_str()).unwrap_or("out");
     static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let k = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);

@@ -17,16 +17,29 @@ struct Lines<'a> {
 impl<'a> Lines<'a> {
     fn next_line(&mut self, file: &str) -> Result<Option<(usize, &'a str)>, MeshError> {
         while !self.rest.is_empty() {
-            let end = self.rest.iter().position(|&b| b == b'\n').unwrap_or(self.rest.len());
+            let end = self
+                .rest
+                .iter()
+                .position(|&b| b == b'\n')
+                .unwrap_or(self.rest.len());
             let raw = &self.rest[..end];
-            self.rest = if end < self.rest.len() { &self.rest[end + 1..] } else { &[] };
+            self.rest = if end < self.rest.len() {
+                &self.rest[end + 1..]
+            } else {
+                &[]
+            };
             self.line += 1;
             let raw = match raw.iter().position(|&b| b == b'#') {
                 Some(p) => &raw[..p],
                 None => raw,
             };
-            let s = std::str::from_utf8(raw)
-                .map_err(|_| MeshError::parse(file, Location::Line(self.line), "not valid text (binary data?)"))?;
+            let s = std::str::from_utf8(raw).map_err(|_| {
+                MeshError::parse(
+                    file,
+                    Location::Line(self.line),
+                    "not valid text (binary data?)",
+                )
+            })?;
             let s = s.trim();
             if !s.is_empty() {
                 return Ok(Some((self.line, s)));
@@ -37,9 +50,16 @@ impl<'a> Lines<'a> {
 }
 
 fn parse_count(file: &str, line: usize, tok: Option<&str>, what: &str) -> Result<usize, MeshError> {
-    let tok = tok.ok_or_else(|| MeshError::parse(file, Location::Line(line), format!("missing {what} count")))?;
-    tok.parse::<usize>()
-        .map_err(|_| MeshError::parse(file, Location::Line(line), format!("{what} count '{tok}' is not a non-negative integer")))
+    let tok = tok.ok_or_else(|| {
+        MeshError::parse(file, Location::Line(line), format!("missing {what} count"))
+    })?;
+    tok.parse::<usize>().map_err(|_| {
+        MeshError::parse(
+            file,
+            Location::Line(line),
+            format!("{what} count '{tok}' is not a non-negative integer"),
+        )
+    })
 }
 
 /// Parses OFF `bytes`; `file` names the source in errors.
@@ -52,21 +72,30 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
     if bytes.is_empty() {
         return Err(MeshError::invalid(file, "file is empty"));
     }
-    let mut lines = Lines { rest: bytes, line: 0 };
-    let (l0, first) = lines
-        .next_line(file)?
-        .ok_or_else(|| MeshError::invalid(file, "file has no content (only comments or blank lines)"))?;
+    let mut lines = Lines {
+        rest: bytes,
+        line: 0,
+    };
+    let (l0, first) = lines.next_line(file)?.ok_or_else(|| {
+        MeshError::invalid(file, "file has no content (only comments or blank lines)")
+    })?;
     let mut toks = first.split_ascii_whitespace();
     let magic = toks.next().unwrap_or("");
     let extra_ok = matches!(magic, "OFF" | "COFF" | "NOFF" | "CNOFF");
     if !extra_ok {
-        return Err(MeshError::parse(file, Location::Line(l0), format!("expected 'OFF' header, found '{}'", truncate(magic))));
+        return Err(MeshError::parse(
+            file,
+            Location::Line(l0),
+            format!("expected 'OFF' header, found '{}'", truncate(magic)),
+        ));
     }
     // counts on the header line or the next meaningful line
     let mut rest: Vec<&str> = toks.collect();
     let mut lc = l0;
     if rest.is_empty() {
-        let (l, s) = lines.next_line(file)?.ok_or_else(|| MeshError::invalid(file, "truncated: no vertex/face counts after the header"))?;
+        let (l, s) = lines.next_line(file)?.ok_or_else(|| {
+            MeshError::invalid(file, "truncated: no vertex/face counts after the header")
+        })?;
         lc = l;
         rest = s.split_ascii_whitespace().collect();
     }
@@ -74,26 +103,45 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
     let nv = parse_count(file, lc, it.next(), "vertex")?;
     let nf = parse_count(file, lc, it.next(), "face")?;
     if nv > u32::MAX as usize / 2 {
-        return Err(MeshError::parse(file, Location::Line(lc), format!("vertex count {nv} exceeds what this reader supports")));
+        return Err(MeshError::parse(
+            file,
+            Location::Line(lc),
+            format!("vertex count {nv} exceeds what this reader supports"),
+        ));
     }
     // Never allocate from the header alone: a vertex line takes at least 6 bytes.
     let cap = bytes.len() / 6;
     let mut vertices = Vec::with_capacity(nv.min(cap));
     for k in 0..nv {
         let (l, s) = lines.next_line(file)?.ok_or_else(|| {
-            MeshError::invalid(file, format!("truncated: header promises {nv} vertices, file ends after {k}"))
+            MeshError::invalid(
+                file,
+                format!("truncated: header promises {nv} vertices, file ends after {k}"),
+            )
         })?;
         let mut t = s.split_ascii_whitespace();
         let mut p = [0.0f64; 3];
         for (c, slot) in p.iter_mut().enumerate() {
             let tok = t.next().ok_or_else(|| {
-                MeshError::parse(file, Location::Line(l), format!("vertex {k} has {c} coordinates, expected 3"))
+                MeshError::parse(
+                    file,
+                    Location::Line(l),
+                    format!("vertex {k} has {c} coordinates, expected 3"),
+                )
             })?;
             let x: f64 = tok.parse().map_err(|_| {
-                MeshError::parse(file, Location::Line(l), format!("vertex {k}: '{}' is not a number", truncate(tok)))
+                MeshError::parse(
+                    file,
+                    Location::Line(l),
+                    format!("vertex {k}: '{}' is not a number", truncate(tok)),
+                )
             })?;
             if !x.is_finite() {
-                return Err(MeshError::parse(file, Location::Line(l), format!("vertex {k}: coordinate '{}' is not finite", truncate(tok))));
+                return Err(MeshError::parse(
+                    file,
+                    Location::Line(l),
+                    format!("vertex {k}: coordinate '{}' is not finite", truncate(tok)),
+                ));
             }
             *slot = x;
         }
@@ -104,32 +152,63 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
     let mut poly: Vec<u32> = Vec::with_capacity(8);
     for k in 0..nf {
         let (l, s) = lines.next_line(file)?.ok_or_else(|| {
-            MeshError::invalid(file, format!("truncated: header promises {nf} faces, file ends after {k}"))
+            MeshError::invalid(
+                file,
+                format!("truncated: header promises {nf} faces, file ends after {k}"),
+            )
         })?;
         let mut t = s.split_ascii_whitespace();
         let ntok = t.next().unwrap_or("");
         let n: usize = ntok.parse().map_err(|_| {
-            MeshError::parse(file, Location::Line(l), format!("face {k}: vertex count '{}' is not a non-negative integer", truncate(ntok)))
+            MeshError::parse(
+                file,
+                Location::Line(l),
+                format!(
+                    "face {k}: vertex count '{}' is not a non-negative integer",
+                    truncate(ntok)
+                ),
+            )
         })?;
         if n < 3 {
-            return Err(MeshError::parse(file, Location::Line(l), format!("face {k} has {n} vertices, at least 3 needed")));
+            return Err(MeshError::parse(
+                file,
+                Location::Line(l),
+                format!("face {k} has {n} vertices, at least 3 needed"),
+            ));
         }
         poly.clear();
         for c in 0..n {
             let tok = t.next().ok_or_else(|| {
-                MeshError::parse(file, Location::Line(l), format!("face {k} lists {c} of its {n} vertex indices"))
+                MeshError::parse(
+                    file,
+                    Location::Line(l),
+                    format!("face {k} lists {c} of its {n} vertex indices"),
+                )
             })?;
             let idx: i64 = tok.parse().map_err(|_| {
-                MeshError::parse(file, Location::Line(l), format!("face {k}: index '{}' is not an integer", truncate(tok)))
+                MeshError::parse(
+                    file,
+                    Location::Line(l),
+                    format!("face {k}: index '{}' is not an integer", truncate(tok)),
+                )
             })?;
             if idx < 0 || idx as usize >= nv {
-                return Err(MeshError::parse(file, Location::Line(l), format!("face {k}: vertex index {idx} out of range 0..{nv}")));
+                return Err(MeshError::parse(
+                    file,
+                    Location::Line(l),
+                    format!("face {k}: vertex index {idx} out of range 0..{nv}"),
+                ));
             }
             poly.push(idx as u32);
         }
         fan(&poly, k as u32, &mut triangles, &mut source_face);
     }
-    Ok(Mesh { vertices, triangles, source_face, n_input_faces: nf })
+    Ok(Mesh {
+        vertices,
+        triangles,
+        source_face,
+        n_input_faces: nf,
+    })
 }
 
 /// Fan-triangulates polygon `poly` (input face `face`) into `tris`/`src`.
@@ -198,17 +277,25 @@ mod tests {
         assert!(err("# only\n\n").contains("no content"));
         assert!(err("PLY\n3 1 0\n").contains("line 1: expected 'OFF'"));
         assert!(err("OFF\n3 x 0\n").contains("line 2: face count 'x'"));
-        assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n").contains("truncated: header promises 3 vertices, file ends after 2"));
-        assert!(err("OFF\n3 1 0\n0 0 0\n1 a 0\n0 1 0\n3 0 1 2\n").contains("line 4: vertex 1: 'a' is not a number"));
+        assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n")
+            .contains("truncated: header promises 3 vertices, file ends after 2"));
+        assert!(err("OFF\n3 1 0\n0 0 0\n1 a 0\n0 1 0\n3 0 1 2\n")
+            .contains("line 4: vertex 1: 'a' is not a number"));
         assert!(err("OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n").contains("not finite"));
         assert!(err("OFF\n3 1 0\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n").contains("not finite"));
-        assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n").contains("line 6: face 0: vertex index 3 out of range"));
-        assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n").contains("index -1 out of range"));
+        assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n")
+            .contains("line 6: face 0: vertex index 3 out of range"));
+        assert!(
+            err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 -1 2\n").contains("index -1 out of range")
+        );
         assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n2 0 1\n").contains("face 0 has 2 vertices"));
         assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1\n").contains("lists 2 of its 3"));
-        assert!(err("OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").contains("promises 2 faces, file ends after 1"));
+        assert!(err("OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+            .contains("promises 2 faces, file ends after 1"));
         assert!(err("OFF\n1\n").contains("missing face count"));
-        let bin = parse("t.off", b"OFF\n0 1 0 0\n\x00\x01\x02\x03\xff\n").unwrap_err().to_string();
+        let bin = parse("t.off", b"OFF\n0 1 0 0\n\x00\x01\x02\x03\xff\n")
+            .unwrap_err()
+            .to_string();
         assert!(bin.contains("line 3: not valid text"), "{bin}");
     }
 

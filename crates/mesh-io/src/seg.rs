@@ -28,13 +28,21 @@ pub fn write(path: &Path, labels: &[u32]) -> Result<(), MeshError> {
 pub fn parse(file: &str, text: &[u8]) -> Result<Vec<u32>, MeshError> {
     let mut out = Vec::with_capacity(text.len() / 2);
     for (i, line) in text.split(|&b| b == b'\n').enumerate() {
-        let s = std::str::from_utf8(line).map_err(|_| MeshError::parse(file, Location::Line(i + 1), "not valid text"))?;
+        let s = std::str::from_utf8(line)
+            .map_err(|_| MeshError::parse(file, Location::Line(i + 1), "not valid text"))?;
         let s = s.trim();
         if s.is_empty() {
             continue;
         }
         let v: u32 = s.parse().map_err(|_| {
-            MeshError::parse(file, Location::Line(i + 1), format!("'{}' is not a non-negative integer label", crate::off::truncate(s)))
+            MeshError::parse(
+                file,
+                Location::Line(i + 1),
+                format!(
+                    "'{}' is not a non-negative integer label",
+                    crate::off::truncate(s)
+                ),
+            )
         })?;
         out.push(v);
     }
@@ -59,7 +67,10 @@ mod tests {
     #[test]
     fn round_trip_and_errors() {
         let l = vec![0, 3, 1, 1];
-        assert_eq!(super::parse("a.seg", super::to_string(&l).as_bytes()).unwrap(), l);
+        assert_eq!(
+            super::parse("a.seg", super::to_string(&l).as_bytes()).unwrap(),
+            l
+        );
         let e = super::parse("a.seg", b"0\n1\nx\n").unwrap_err().to_string();
         assert_eq!(e, "a.seg: line 3: 'x' is not a non-negative integer label");
         assert!(super::parse("a.seg", b"\n\n").is_err());

@@ -64,7 +64,10 @@ impl VertexGraph {
             out_off[i + 1] = w;
         }
         nb.truncate(w);
-        VertexGraph { offsets: out_off, neighbors: nb }
+        VertexGraph {
+            offsets: out_off,
+            neighbors: nb,
+        }
     }
 
     /// Number of vertices.
@@ -171,7 +174,12 @@ mod tests {
     use super::*;
 
     fn two_tets() -> Mesh {
-        let mut v = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        let mut v = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+        ];
         let mut t = vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]];
         for i in 0..4 {
             v.push([v[i][0] + 5.0, v[i][1], v[i][2]]);

@@ -1,0 +1,275 @@
+//! PLY reading (ascii, binary little and big endian, through `ply-rs-bw`) and writing with
+//! per-vertex and per-face colours (opens in MeshLab).
+//!
+//! Reads the `vertex` element's `x y z` (any numeric type) and the `face` element's
+//! `vertex_indices` (or `vertex_index`) list. Other elements and properties are ignored.
+
+use crate::error::MeshError;
+use crate::Mesh;
+use ply_rs_bw::parser::{Parser, Reader};
+use ply_rs_bw::ply::{DefaultElement, Encoding, Property};
+
+fn num(p: &Property) -> Option<f64> {
+    Some(match p {
+        Property::Char(v) => *v as f64,
+        Property::UChar(v) => *v as f64,
+        Property::Short(v) => *v as f64,
+        Property::UShort(v) => *v as f64,
+        Property::Int(v) => *v as f64,
+        Property::UInt(v) => *v as f64,
+        Property::Float(v) => *v as f64,
+        Property::Double(v) => *v,
+        _ => return None,
+    })
+}
+
+fn list(p: &Property) -> Option<Vec<i64>> {
+    Some(match p {
+        Property::ListChar(v) => v.iter().map(|&x| x as i64).collect(),
+        Property::ListUChar(v) => v.iter().map(|&x| x as i64).collect(),
+        Property::ListShort(v) => v.iter().map(|&x| x as i64).collect(),
+        Property::ListUShort(v) => v.iter().map(|&x| x as i64).collect(),
+        Property::ListInt(v) => v.iter().map(|&x| x as i64).collect(),
+        Property::ListUInt(v) => v.iter().map(|&x| x as i64).collect(),
+        _ => return None,
+    })
+}
+
+/// Parses PLY `bytes`; `file` names the source in errors.
+///
+/// # Errors
+/// [`MeshError::Invalid`] for a bad header or payload (with ply-rs-bw's line number where it
+/// gives one), element counts larger than the file could hold, a missing `vertex`/`face`
+/// element or `x y z` / index list, non-finite coordinates and out-of-range indices.
+pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
+    if bytes.is_empty() {
+        return Err(MeshError::invalid(file, "file is empty"));
+    }
+    if !bytes.starts_with(b"ply") {
+        return Err(MeshError::parse(
+            file,
+            crate::error::Location::Line(1),
+            "expected 'ply' magic",
+        ));
+    }
+    let parser = Parser::<DefaultElement>::new();
+    let mut reader = Reader::new(std::io::BufReader::new(bytes));
+    let header = parser
+        .read_header(&mut reader)
+        .map_err(|e| MeshError::invalid(file, format!("bad PLY header: {e}")))?;
+    // Never trust counts: every element takes at least one byte (two in ascii).
+    let per = if header.encoding == Encoding::Ascii {
+        2
+    } else {
+        1
+    };
+    let total: usize = header
+        .elements
+        .values()
+        .map(|e| e.count)
+        .fold(0usize, |a, b| a.saturating_add(b));
+    if total.saturating_mul(per) > bytes.len() {
+        return Err(MeshError::invalid(file, format!("truncated: header declares {total} elements, more than the file's {} bytes can hold", bytes.len())));
+    }
+    let mut vertices = Vec::new();
+    let mut triangles = Vec::new();
+    let mut source_face = Vec::new();
+    let mut n_faces = 0usize;
+    let mut saw_v = false;
+    let mut saw_f = false;
+    for (name, def) in &header.elements {
+        let elems = parser
+            .read_payload_for_element(&mut reader, def, &header)
+            .map_err(|e| {
+                MeshError::invalid(file, format!("bad PLY payload in element '{name}': {e}"))
+            })?;
+        if name == "vertex" {
+            saw_v = true;
+            vertices.reserve(elems.len());
+            for (k, e) in elems.iter().enumerate() {
+                let mut p = [0.0; 3];
+                for (c, key) in ["x", "y", "z"].iter().enumerate() {
+                    let v = e.get(*key).and_then(num).ok_or_else(|| {
+                        MeshError::invalid(file, format!("vertex {k} has no numeric '{key}'"))
+                    })?;
+                    if !v.is_finite() {
+                        return Err(MeshError::invalid(
+                            file,
+                            format!("vertex {k}: coordinate '{key}' is not finite"),
+                        ));
+                    }
+                    p[c] = v;
+                }
+                vertices.push(p);
+            }
+        } else if name == "face" {
+            saw_f = true;
+            let mut poly = Vec::new();
+            for (k, e) in elems.iter().enumerate() {
+                let idx = e
+                    .get("vertex_indices")
+                    .or_else(|| e.get("vertex_index"))
+                    .and_then(list)
+                    .ok_or_else(|| {
+                        MeshError::invalid(file, format!("face {k} has no 'vertex_indices' list"))
+                    })?;
+                if idx.len() < 3 {
+                    return Err(MeshError::invalid(
+                        file,
+                        format!("face {k} has {} vertices, at least 3 needed", idx.len()),
+                    ));
+                }
+                poly.clear();
+                for &i in &idx {
+                    if i < 0
+                        || i as usize >= header.elements.get("vertex").map(|v| v.count).unwrap_or(0)
+                    {
+                        return Err(MeshError::invalid(
+                            file,
+                            format!("face {k}: vertex index {i} out of range"),
+                        ));
+                    }
+                    poly.push(i as u32);
+                }
+                crate::off::fan(&poly, k as u32, &mut triangles, &mut source_face);
+            }
+            n_faces = elems.len();
+        }
+    }
+    if !saw_v || !saw_f {
+        return Err(MeshError::invalid(
+            file,
+            "PLY file needs a 'vertex' and a 'face' element",
+        ));
+    }
+    Ok(Mesh {
+        vertices,
+        triangles,
+        source_face,
+        n_input_faces: n_faces,
+    })
+}
+
+/// Serialises a mesh as binary little-endian PLY with optional per-vertex and per-triangle
+/// RGB colours (`uchar red green blue`).
+///
+/// # Errors
+/// [`MeshError::Invalid`] if a colour array's length does not match.
+pub fn to_bytes(
+    mesh: &Mesh,
+    vertex_rgb: Option<&[[u8; 3]]>,
+    face_rgb: Option<&[[u8; 3]]>,
+) -> Result<Vec<u8>, MeshError> {
+    if vertex_rgb.is_some_and(|c| c.len() != mesh.n_vertices())
+        || face_rgb.is_some_and(|c| c.len() != mesh.n_triangles())
+    {
+        return Err(MeshError::invalid(
+            "<ply writer>",
+            "colour array length does not match the mesh",
+        ));
+    }
+    let mut h = format!("ply\nformat binary_little_endian 1.0\ncomment written by smcmr\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n", mesh.n_vertices());
+    if vertex_rgb.is_some() {
+        h.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
+    }
+    h.push_str(&format!(
+        "element face {}\nproperty list uchar int vertex_indices\n",
+        mesh.n_triangles()
+    ));
+    if face_rgb.is_some() {
+        h.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
+    }
+    h.push_str("end_header\n");
+    let mut out = h.into_bytes();
+    out.reserve(mesh.n_vertices() * 15 + mesh.n_triangles() * 16);
+    for (i, v) in mesh.vertices.iter().enumerate() {
+        for c in v {
+            out.extend_from_slice(&(*c as f32).to_le_bytes());
+        }
+        if let Some(col) = vertex_rgb {
+            out.extend_from_slice(&col[i]);
+        }
+    }
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        out.push(3);
+        for &i in tri {
+            out.extend_from_slice(&(i as i32).to_le_bytes());
+        }
+        if let Some(col) = face_rgb {
+            out.extend_from_slice(&col[t]);
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quad() -> Mesh {
+        Mesh::from_triangles(
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0],
+                [1.0, 1.0, 0.0],
+                [0.0, 1.0, 0.0],
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn binary_le_round_trip_with_colours() {
+        let m = quad();
+        let b = to_bytes(&m, Some(&[[1, 2, 3]; 4]), Some(&[[9, 9, 9]; 2])).unwrap();
+        let back = parse("q.ply", &b).unwrap();
+        assert_eq!(back.vertices, m.vertices);
+        assert_eq!(back.triangles, m.triangles);
+    }
+
+    #[test]
+    fn ascii_and_big_endian_read() {
+        let a = "ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\nproperty double z\nelement face 1\nproperty list uchar uint vertex_index\nend_header\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n";
+        let m = parse("a.ply", a.as_bytes()).unwrap();
+        assert_eq!(m.triangles, vec![[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(m.n_input_faces, 1);
+        let mut b = b"ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+        for v in [[0f32, 0., 0.], [2., 0., 0.], [0., 2., 0.]] {
+            for c in v {
+                b.extend_from_slice(&c.to_be_bytes());
+            }
+        }
+        b.push(3);
+        for i in [0i32, 1, 2] {
+            b.extend_from_slice(&i.to_be_bytes());
+        }
+        let m = parse("b.ply", &b).unwrap();
+        assert_eq!(m.vertices[1], [2.0, 0.0, 0.0]);
+        assert_eq!(m.triangles, vec![[0, 1, 2]]);
+    }
+
+    #[test]
+    fn bad_ply_is_an_error() {
+        assert!(parse("x.ply", b"")
+            .unwrap_err()
+            .to_string()
+            .contains("x.ply: file is empty"));
+        assert!(parse("x.ply", b"OFF\n")
+            .unwrap_err()
+            .to_string()
+            .contains("'ply' magic"));
+        let huge = "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+        assert!(parse("h.ply", huge.as_bytes())
+            .unwrap_err()
+            .to_string()
+            .contains("truncated"));
+        let trunc = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n";
+        assert!(parse("t.ply", trunc.as_bytes())
+            .unwrap_err()
+            .to_string()
+            .contains("out of range"));
+        let nan = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n";
+        assert!(parse("n.ply", nan.as_bytes()).is_err());
+    }
+}
