@@ -1,1 +1,36 @@
-//! cluster
+//! STEP 2 of SMCMR (Huska, Lanza, Morigi, Sgallari, Sec. 5): the minimiser `u*` (n vertices
+//! x d channels) becomes a partition of the mesh into K parts.
+//!
+//! - [`kmeans()`]: k-means with k-means++ seeding and seeded restarts;
+//! - [`seeded()`]: the paper's one-pass assignment (5.1) to centroids at seed vertices;
+//! - [`optimal_1d()`]: exact optimal k-means of one channel (dynamic programming);
+//! - [`face_labels()`]: vertex labels to face labels by majority;
+//! - [`cleanup()`]: connected pieces, small ones merged into their neighbours.
+//!
+//! Channel data is given as `&[Vec<f64>]`: one `Vec` per channel, each of length n.
+
+pub mod cleanup;
+pub mod error;
+pub mod face_labels;
+pub mod kmeans;
+pub mod optimal_1d;
+pub mod points;
+pub mod seeded;
+
+pub use cleanup::{cleanup, DEFAULT_MIN_AREA_FRACTION};
+pub use error::Error;
+pub use face_labels::{face_labels, triangle_labels};
+pub use kmeans::{kmeans, DEFAULT_RESTARTS};
+pub use optimal_1d::optimal_1d;
+pub use seeded::seeded;
+
+/// A partition of n points into clusters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Clustering {
+    /// Cluster of each point (vertex), length n, values `0..centroids.len()`.
+    pub labels: Vec<u32>,
+    /// One centroid per cluster, each of length d (channel units).
+    pub centroids: Vec<Vec<f64>>,
+    /// `sum_i || u*(X_i) - centroids[labels[i]] ||^2`, squared channel units.
+    pub inertia: f64,
+}
