@@ -1,0 +1,127 @@
+//! Step 1 of SMCMR (Algorithm 1): the partition function of every channel.
+
+use crate::graph_check::check_graph;
+use crate::model::{check_beta_factor, Model};
+use crate::weights::{check_field, edge_weights_unchecked};
+use crate::{exact, irls, pfb, Error, Scheme, SolveParams};
+use mesh_io::VertexGraph;
+use rayon::prelude::*;
+
+/// What happened while minimising one channel.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ChannelLog {
+    /// Number of outer iterations run (0 for a channel constant on every edge, which is
+    /// returned unchanged as its own exact minimiser).
+    pub iterations: usize,
+    /// `J(u^k)` for `k = 0..=iterations` (`energy[0] = J(f)`), length `iterations + 1`.
+    pub energy: Vec<f64>,
+    /// `|u^k - u^{k-1}| / |u^{k-1}|` for `k = 1..=iterations`.
+    pub rel_change: Vec<f64>,
+    /// Inner steps per iteration: CG steps for IRLS, 1 factorisation for Exact, 0 for PFB.
+    pub inner: Vec<usize>,
+    /// `|grad J(u)|_2` at the returned `u` (see [`crate::stationarity_residual`]).
+    pub residual: f64,
+    /// The regularisation `eps` used for this channel (units of `f`).
+    pub eps: f64,
+}
+
+impl ChannelLog {
+    pub(crate) fn start(eps: f64, j0: f64) -> Self {
+        ChannelLog {
+            iterations: 0,
+            energy: vec![j0],
+            rel_change: Vec::new(),
+            inner: Vec::new(),
+            residual: 0.0,
+            eps,
+        }
+    }
+
+    pub(crate) fn push(&mut self, j: f64, rc: f64, inner: usize) {
+        self.iterations += 1;
+        self.energy.push(j);
+        self.rel_change.push(rc);
+        self.inner.push(inner);
+    }
+}
+
+/// The partition functions `u` (one per input channel) and how they were obtained.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Solution {
+    /// `d` channels of `n` values, units of `f`.
+    pub u: Vec<Vec<f64>>,
+    /// One log per channel.
+    pub log: Vec<ChannelLog>,
+    /// The edge weights (4.15) used, aligned with `graph.neighbors`.
+    pub weights: Vec<f64>,
+}
+
+/// Minimises, independently for every channel `f_c` of `f`, the SMCMR functional (4.1)
+/// `J(u) = 1/2 |u - f_c|^2 + (alpha/p) sum_l (|grad_w u_l|^2 + eps^2)^(p/2)
+///  + (beta/2) sum_l c_l |grad_w u_l|^2`
+/// with the weights `w` of [`crate::edge_weights`] computed once from all channels, `eps`
+/// from [`crate::regularisation_eps`] per channel and `c_l = beta_factor[l]` (all 1 when
+/// `None`; pass e.g. `exp(-(|H_l| / H90)^2)` so the smoothing vanishes at high curvature).
+/// `beta = 0` is the piecewise-constant model (4.2). The scheme is `params.scheme`; the
+/// default (IRLS, 3 outer iterations of at most 100 CG steps) is an early-stopped
+/// minimisation, see [`Scheme`]. Channels run in parallel (rayon); each iteration costs
+/// O(#adjacency entries) except the Cholesky of [`Scheme::Exact`].
+///
+/// Shapes: `f` is `d` channels of `n = graph.n_vertices()` values; `beta_factor` has `n`
+/// values. `d = 0` returns an empty solution.
+///
+/// # Errors
+/// [`Error::Param`] for a parameter out of range (see [`SolveParams::validate`]);
+/// [`Error::Input`] for a channel or factor of the wrong length, a NaN/infinite value, a
+/// negative factor or a malformed graph; [`Error::Numerical`] if an iterate becomes
+/// non-finite or the Cholesky factorisation fails.
+pub fn solve(
+    graph: &VertexGraph,
+    f: &[Vec<f64>],
+    params: &SolveParams,
+    beta_factor: Option<&[f64]>,
+) -> Result<Solution, Error> {
+    params.validate()?;
+    check_graph(graph)?;
+    let n = graph.n_vertices();
+    check_field(n, f)?;
+    if let Some(c) = beta_factor {
+        check_beta_factor(n, c)?;
+    }
+    let w = edge_weights_unchecked(graph, f, params.sigma);
+    let pattern = match params.scheme {
+        Scheme::Exact if n > 0 && !f.is_empty() => Some(exact::Pattern::new(graph)?),
+        _ => None,
+    };
+    let per_channel: Vec<(Vec<f64>, ChannelLog)> = f
+        .par_iter()
+        .map(|fc| {
+            let m = Model::new_unchecked(graph, &w, fc, beta_factor, params);
+            if m.flat {
+                // u = f is the exact minimiser; iterating would only add rounding error
+                let mut g = vec![0.0; n];
+                let log = ChannelLog::start(m.eps, crate::energy::energy_of(&m, fc, &mut g));
+                return Ok((fc.clone(), log));
+            }
+            match (params.scheme, &pattern) {
+                (Scheme::Pfb, _) => pfb::run(&m, params),
+                (Scheme::Irls { outer, cg_max }, _) => irls::run(&m, params, outer, cg_max),
+                (Scheme::Exact, Some(pat)) => exact::run(&m, params, pat),
+                (Scheme::Exact, None) => Err(Error::numerical("missing Cholesky pattern")),
+            }
+        })
+        .collect::<Result<_, Error>>()?;
+    let (u, log) = per_channel.into_iter().unzip();
+    Ok(Solution { u, log, weights: w })
+}
+
+/// `|u - prev|_2 / |prev|_2` (with `|prev|` floored at the smallest positive normal number).
+pub(crate) fn rel_change(u: &[f64], prev: &[f64]) -> f64 {
+    let mut d = 0.0;
+    let mut p = 0.0;
+    for (a, b) in u.iter().zip(prev) {
+        d += (a - b) * (a - b);
+        p += b * b;
+    }
+    (d / p.max(f64::MIN_POSITIVE)).sqrt()
+}

@@ -1,0 +1,202 @@
+//! Shared test helpers: an icosphere generator, seeded Gaussian noise, dense reference
+//! solves and the Princeton benchmark locator.
+#![allow(dead_code, clippy::needless_range_loop)]
+
+use mesh_io::{Mesh, VertexGraph};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+/// Unit icosphere: the icosahedron subdivided `level` times (10 * 4^level + 2 vertices).
+pub fn icosphere(level: u32) -> Mesh {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut v: Vec<[f64; 3]> = vec![
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ];
+    let mut f: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..level {
+        let mut mid: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut nf = Vec::with_capacity(f.len() * 4);
+        for tri in &f {
+            let mut m = [0u32; 3];
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                let key = (a.min(b), a.max(b));
+                m[k] = *mid.entry(key).or_insert_with(|| {
+                    let (pa, pb) = (v[a as usize], v[b as usize]);
+                    v.push([
+                        (pa[0] + pb[0]) / 2.0,
+                        (pa[1] + pb[1]) / 2.0,
+                        (pa[2] + pb[2]) / 2.0,
+                    ]);
+                    (v.len() - 1) as u32
+                });
+            }
+            nf.push([tri[0], m[0], m[2]]);
+            nf.push([tri[1], m[1], m[0]]);
+            nf.push([tri[2], m[2], m[1]]);
+            nf.push([m[0], m[1], m[2]]);
+        }
+        f = nf;
+    }
+    for p in &mut v {
+        let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+        *p = [p[0] / r, p[1] / r, p[2] / r];
+    }
+    Mesh::from_triangles(v, f).expect("icosphere is valid")
+}
+
+/// Seeded RNG.
+pub fn rng(seed: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed)
+}
+
+/// Standard normal sample (Box-Muller).
+pub fn gauss(r: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = r.gen_range(f64::EPSILON..1.0);
+    let u2: f64 = r.gen::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// Band label 0/1/2 of a unit-sphere point by z (thirds of the sphere's area).
+pub fn band(p: &[f64; 3]) -> usize {
+    if p[2] < -1.0 / 3.0 {
+        0
+    } else if p[2] < 1.0 / 3.0 {
+        1
+    } else {
+        2
+    }
+}
+
+/// Fraction of vertices whose value, rounded to the nearest of 0, 1, 2, equals the label.
+pub fn threshold_accuracy(x: &[f64], labels: &[usize]) -> f64 {
+    let ok = x
+        .iter()
+        .zip(labels)
+        .filter(|(&v, &l)| {
+            let t = if v < 0.5 {
+                0
+            } else if v < 1.5 {
+                1
+            } else {
+                2
+            };
+            t == l
+        })
+        .count();
+    ok as f64 / labels.len() as f64
+}
+
+/// Dense `(I + L_c) u = f` solved by Gaussian elimination with partial pivoting, where
+/// `L_c` is the graph Laplacian with per-entry coefficients `coef` (aligned with the CSR).
+pub fn dense_laplacian_solve(g: &VertexGraph, coef: &[f64], f: &[f64]) -> Vec<f64> {
+    let n = g.n_vertices();
+    let mut a = vec![vec![0.0; n + 1]; n];
+    for l in 0..n {
+        a[l][l] = 1.0;
+        a[l][n] = f[l];
+        for e in g.offsets[l]..g.offsets[l + 1] {
+            let j = g.neighbors[e] as usize;
+            a[l][l] += coef[e];
+            a[l][j] -= coef[e];
+        }
+    }
+    for c in 0..n {
+        let piv = (c..n)
+            .max_by(|&i, &k| a[i][c].abs().total_cmp(&a[k][c].abs()))
+            .unwrap();
+        a.swap(c, piv);
+        for r in c + 1..n {
+            let fac = a[r][c] / a[c][c];
+            if fac != 0.0 {
+                for k in c..=n {
+                    a[r][k] -= fac * a[c][k];
+                }
+            }
+        }
+    }
+    let mut x = vec![0.0; n];
+    for r in (0..n).rev() {
+        let mut s = a[r][n];
+        for k in r + 1..n {
+            s -= a[r][k] * x[k];
+        }
+        x[r] = s / a[r][r];
+    }
+    x
+}
+
+/// Max-norm of the difference of two vectors.
+pub fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// The Princeton benchmark folder, or `None` (with a printed message) when `/work/shared`
+/// is absent. Honors `SMCMR_PSB`, else `../../target/psb`, unpacking it if needed.
+pub fn psb_dir() -> Option<PathBuf> {
+    if let Ok(p) = std::env::var("SMCMR_PSB") {
+        let p = PathBuf::from(p);
+        if p.join("off").is_dir() {
+            return Some(p);
+        }
+    }
+    let shared = PathBuf::from("../../../shared");
+    if !shared.is_dir() {
+        eprintln!("SKIP: ../shared (the Princeton benchmark) is absent");
+        return None;
+    }
+    let local = PathBuf::from("../../target/psb");
+    if local.join(".complete").is_file() {
+        return Some(local);
+    }
+    let out = std::process::Command::new(shared.join("psb/unpack"))
+        .arg(&local)
+        .output()
+        .ok()?;
+    if !out.status.success() {
+        eprintln!(
+            "SKIP: unpacking the benchmark failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        return None;
+    }
+    Some(PathBuf::from(
+        String::from_utf8_lossy(&out.stdout).trim().to_string(),
+    ))
+}
