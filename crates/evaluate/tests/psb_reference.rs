@@ -88,10 +88,18 @@ fn check(ours: &evaluate::Scores, theirs: &serde_json::Value, ctx: &str) {
         ("GCEf", ours.gce_f),
         ("LCEf", ours.lce_f),
     ];
+    let mut worst = 0.0f64;
     for (k, v) in pairs {
         let r = theirs[k].as_f64().unwrap();
         assert!((v - r).abs() < 1e-9, "{ctx}: {k} ours {v} reference {r}");
+        worst = worst.max((v - r).abs());
     }
+    let cd_rel = theirs["CD"]
+        .as_f64()
+        .map_or(0.0, |r| (ours.cd / r - 1.0).abs());
+    println!(
+        "{ctx}: max |ours - psb_eval| over region metrics {worst:.1e}, CD |ratio - 1| {cd_rel:.1e}"
+    );
     match theirs["CD"].as_f64() {
         None => assert!(
             ours.cd.is_nan(),
