@@ -36,6 +36,7 @@ mod model;
 pub mod params;
 mod pfb;
 pub mod solve;
+pub mod unit_range;
 pub mod variation;
 pub mod weights;
 
@@ -45,5 +46,6 @@ pub use gradient::{energy_gradient, stationarity_residual};
 pub use graph_check::check_graph;
 pub use params::{Scheme, SolveParams};
 pub use solve::{solve, ChannelLog, Solution};
+pub use unit_range::scale_to_unit_range;
 pub use variation::{local_variation_sq, regularisation_eps};
 pub use weights::edge_weights;

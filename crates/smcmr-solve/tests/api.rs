@@ -201,3 +201,15 @@ fn energy_closed_form_on_two_triangles() {
     let rms = ((5.0 + 6.0 + 6.0 + 5.0) / 4.0f64).sqrt();
     assert!((eps - 0.01 * rms).abs() < 1e-15);
 }
+
+#[test]
+fn unit_range_is_an_affine_map_onto_minus_one_one() {
+    let y = scale_to_unit_range(&[3.0, 5.0, 4.0, 7.0]).unwrap();
+    assert_eq!(y, vec![-1.0, 0.0, -0.5, 1.0]);
+    assert_eq!(scale_to_unit_range(&[2.0, 2.0]).unwrap(), vec![0.0, 0.0]);
+    assert!(scale_to_unit_range(&[]).unwrap().is_empty());
+    assert!(matches!(
+        scale_to_unit_range(&[1.0, f64::NAN]),
+        Err(Error::Input(_))
+    ));
+}
