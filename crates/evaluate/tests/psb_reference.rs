@@ -115,7 +115,7 @@ fn check(ours: &evaluate::Scores, theirs: &serde_json::Value, ctx: &str) {
 }
 
 fn setup() -> Option<PathBuf> {
-    let Some(psb) = psb() else {
+    let (Some(psb), Some(_)) = (psb(), shared()) else {
         println!("SKIP: ../shared (the Princeton benchmark) is not available");
         return None;
     };
@@ -188,7 +188,7 @@ fn synthetic_slabs_match_psb_eval() {
 /// decimals, so the tolerance is 5e-7 plus rounding slack).
 #[test]
 fn baselines_match_reference_tables() {
-    let Some(psb) = psb() else {
+    let (Some(psb), Some(_)) = (psb(), shared()) else {
         println!("SKIP: ../shared (the Princeton benchmark) is not available");
         return;
     };
