@@ -78,11 +78,11 @@ impl Scratch {
 pub(crate) fn apply_system(m: &Model<'_>, a: &[f64], x: &[f64], y: &mut [f64]) {
     let off = &m.graph.offsets;
     let nb = &m.graph.neighbors;
-    for (l, yl) in y.iter_mut().enumerate() {
-        let xl = x[l];
+    for (l, (yl, &xl)) in y.iter_mut().zip(x).enumerate() {
+        let (lo, hi) = (off[l], off[l + 1]);
         let mut s = xl;
-        for e in off[l]..off[l + 1] {
-            s += a[e] * (xl - x[nb[e] as usize]);
+        for (&ae, &j) in a[lo..hi].iter().zip(&nb[lo..hi]) {
+            s += ae * (xl - x[j as usize]);
         }
         *yl = s;
     }

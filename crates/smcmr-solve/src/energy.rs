@@ -5,8 +5,8 @@ use crate::variation::local_variation_sq_into;
 use crate::{Error, SolveParams};
 use mesh_io::VertexGraph;
 
-/// `J(u) = 1/2 sum_l (u_l - f_l)^2 + (alpha/p) sum_l (g_l + eps^2)^(p/2)
-///  + (beta/2) sum_l c_l g_l`, `g_l = |grad_w u(X_l)|^2` of eq. (4.4) (paper eq. 4.1 with
+/// `J(u) = 1/2 sum_l (u_l - f_l)^2 + (alpha/p) sum_l (g_l + eps^2)^(p/2) +
+/// (beta/2) sum_l c_l g_l`, `g_l = |grad_w u(X_l)|^2` of eq. (4.4) (paper eq. 4.1 with
 /// `phi(t) = |t|^p` regularised as `(t^2 + eps^2)^(p/2)`), for one channel.
 ///
 /// `eps` is [`crate::regularisation_eps`]`(graph, w, f_c, params.eps_rel)`; `c_l` are the

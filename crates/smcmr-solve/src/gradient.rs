@@ -7,12 +7,12 @@ use mesh_io::VertexGraph;
 
 /// `grad J(u)_l = (u_l - f_l) + sum_{j in N(l)} a_lj (u_l - u_j)` with
 /// `a_lj = w_lj (alpha (b_l + b_j) + beta (c_l + c_j))`, `b_l = (g_l + eps^2)^((p-2)/2)`
-/// evaluated at `u` (derivation in the crate docs): the exact gradient of [`crate::energy`].
+/// evaluated at `u` (derivation in the crate docs): the exact gradient of [`crate::energy()`].
 ///
-/// Shapes and `eps` as in [`crate::energy`]; returns `n` values in units of `f`.
+/// Shapes and `eps` as in [`crate::energy()`]; returns `n` values in units of `f`.
 ///
 /// # Errors
-/// As [`crate::energy`].
+/// As [`crate::energy()`].
 pub fn energy_gradient(
     graph: &VertexGraph,
     w: &[f64],
@@ -33,7 +33,7 @@ pub fn energy_gradient(
 /// of the regularised functional. Units of `f`.
 ///
 /// # Errors
-/// As [`crate::energy`].
+/// As [`crate::energy()`].
 pub fn stationarity_residual(
     graph: &VertexGraph,
     w: &[f64],

@@ -2,7 +2,7 @@
 
 use crate::Error;
 
-/// Which minimisation scheme [`crate::solve`] runs for every channel.
+/// Which minimisation scheme [`crate::solve()`] runs for every channel.
 ///
 /// All three iterate the lagged-diffusivity linearisation of `grad J(u) = 0`
 /// (paper eq. 4.12-4.13): with `b_l = (|grad_w u_l|^2 + eps^2)^((p-2)/2)` frozen at the
@@ -43,8 +43,9 @@ impl Default for Scheme {
     }
 }
 
-/// Parameters of eq. (4.1): `J(u) = 1/2 |u - f|^2 + (alpha/p) sum_l (|grad_w u_l|^2 + eps^2)^(p/2)
-/// + (beta/2) sum_l c_l |grad_w u_l|^2`, and of the iteration that minimises it.
+/// Parameters of eq. (4.1),
+/// `J(u) = 1/2 |u - f|^2 + (alpha/p) sum_l (|grad_w u_l|^2 + eps^2)^(p/2) +
+/// (beta/2) sum_l c_l |grad_w u_l|^2`, and of the iteration that minimises it.
 ///
 /// All quantities are dimensionless except where noted; `f` and `u` share the field's units.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -58,7 +59,7 @@ pub struct SolveParams {
     /// field with unit jumps and noise 0.3 it merges all parts (0.3 works). Default 10.
     pub alpha: f64,
     /// Smoothness regulariser `beta >= 0`; 0 gives the piecewise-constant model (4.2).
-    /// Multiplied per vertex by the optional factors passed to [`crate::solve`]. Default 0.
+    /// Multiplied per vertex by the optional factors passed to [`crate::solve()`]. Default 0.
     pub beta: f64,
     /// Similarity coefficient of the weights (4.15), `> 0`, in units of the mean squared
     /// neighbour difference of `f` (see [`crate::edge_weights`]). Default 10.

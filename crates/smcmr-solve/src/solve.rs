@@ -57,8 +57,8 @@ pub struct Solution {
 }
 
 /// Minimises, independently for every channel `f_c` of `f`, the SMCMR functional (4.1)
-/// `J(u) = 1/2 |u - f_c|^2 + (alpha/p) sum_l (|grad_w u_l|^2 + eps^2)^(p/2)
-///  + (beta/2) sum_l c_l |grad_w u_l|^2`
+/// `J(u) = 1/2 |u - f_c|^2 + (alpha/p) sum_l (|grad_w u_l|^2 + eps^2)^(p/2) +
+/// (beta/2) sum_l c_l |grad_w u_l|^2`
 /// with the weights `w` of [`crate::edge_weights`] computed once from all channels, `eps`
 /// from [`crate::regularisation_eps`] per channel and `c_l = beta_factor[l]` (all 1 when
 /// `None`; pass e.g. `exp(-(|H_l| / H90)^2)` so the smoothing vanishes at high curvature).

@@ -73,7 +73,7 @@ pub fn local_variation_sq(
 }
 
 /// `eps = eps_rel * max(RMS_l |grad_w f_c(X_l)|, floor)`, the regularisation of the
-/// singular power used by [`crate::solve`], [`crate::energy`] and
+/// singular power used by [`crate::solve()`], [`crate::energy()`] and
 /// [`crate::stationarity_residual`]; `floor = 1e-6 * max_l |f_c(l)|` (or `1e-6` for an
 /// all-zero channel) keeps it positive. Units of `f_c`.
 ///
