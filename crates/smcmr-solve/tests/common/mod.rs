@@ -168,18 +168,19 @@ pub fn max_diff(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// The Princeton benchmark folder, or `None` (with a printed message) when `/work/shared`
-/// is absent. Honors `SMCMR_PSB`, else `../../target/psb`, unpacking it if needed.
+/// (`../shared` from the repo root) is absent. Honors `SMCMR_PSB`, else `../../target/psb`,
+/// unpacking it there if needed.
 pub fn psb_dir() -> Option<PathBuf> {
+    let shared = PathBuf::from("../../../shared");
+    if !shared.is_dir() {
+        eprintln!("SKIP: ../shared (the Princeton benchmark) is absent");
+        return None;
+    }
     if let Ok(p) = std::env::var("SMCMR_PSB") {
         let p = PathBuf::from(p);
         if p.join("off").is_dir() {
             return Some(p);
         }
-    }
-    let shared = PathBuf::from("../../../shared");
-    if !shared.is_dir() {
-        eprintln!("SKIP: ../shared (the Princeton benchmark) is absent");
-        return None;
     }
     let local = PathBuf::from("../../target/psb");
     if local.join(".complete").is_file() {
