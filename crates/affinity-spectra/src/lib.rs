@@ -1,1 +1,31 @@
-//! affinity-spectra
+//! The affinity matrix of SMCMR (Huska, Lanza, Morigi, Sgallari, section 2, eq. 2.1-2.2)
+//! and its smallest non-trivial eigenpairs.
+//!
+//! One operation per module:
+//! - [`symcsr`]: the sparse symmetric matrix type [`SymCsr`] (CSR, full pattern), its
+//!   product with a vector and its Matrix Market text form.
+//! - [`despike`]: two passes of a one-ring median filter removing isolated curvature
+//!   spikes ([`despike()`]).
+//! - [`normalize`]: scale-free curvature for the Gaussian weights
+//!   ([`normalize_curvature`]).
+//! - [`affinity`]: the graph Laplacian `L = D - W` of curvature-weighted vertex affinities
+//!   ([`affinity_matrix`]).
+//! - [`lanczos`]: the `k` smallest non-trivial eigenpairs of a symmetric positive
+//!   semi-definite [`SymCsr`] by shift-invert thick-restart block Lanczos on a sparse
+//!   Cholesky factorisation ([`smallest_eigenpairs`]).
+
+pub mod affinity;
+pub mod despike;
+pub mod error;
+pub mod lanczos;
+pub mod normalize;
+pub mod symcsr;
+
+pub use affinity::{affinity_matrix, DEFAULT_SIGMA};
+pub use despike::{despike, DESPIKE_PASSES};
+pub use error::Error;
+pub use lanczos::{
+    smallest_eigenpairs, smallest_eigenpairs_with, Eigenpairs, LanczosOptions, DEFAULT_K,
+};
+pub use normalize::normalize_curvature;
+pub use symcsr::SymCsr;

@@ -1,0 +1,686 @@
+//! The `k` smallest non-trivial eigenpairs of a weighted graph Laplacian by shift-invert
+//! thick-restart block Lanczos.
+//!
+//! Operator: `OP = (L + s I)^{-1}` applied through a sparse Cholesky factorisation
+//! `L + s I = P^T G G^T P` (faer, approximate minimum degree ordering, simplicial or
+//! supernodal as faer chooses), `s = shift * ||L||_inf`. The eigenvalues `theta` of `OP`
+//! are `1 / (lambda + s)`, so the smallest `lambda` become the largest, best separated
+//! `theta` (Ericsson & Ruhe 1980).
+//!
+//! Trivial pairs: a graph Laplacian with `c` connected components (of the graph of its
+//! non-zero off-diagonal entries) has the `c` component indicator vectors as null space.
+//! They are projected out of every Krylov vector, so the iteration works in their
+//! orthogonal complement and returns only non-trivial pairs, whatever `c` is.
+//!
+//! Iteration: block Lanczos (Golub & Underwood 1977) with full re-orthogonalisation
+//! (two classical Gram-Schmidt passes, "twice is enough", Giraud et al. 2005, as dense
+//! matrix products) and thick restart (Wu & Simon 2000; for blocks, Zhou & Saad 2008):
+//! the projected matrix `T = V^T OP V` is kept dense, its top Ritz vectors are kept at each
+//! restart together with the pending residual block. A Ritz pair `(theta, y)` has residual
+//! `||OP V y - theta V y|| = ||C y||` with `C` the coupling of the residual block; it is
+//! converged when `||C y|| <= tol * theta`. Blocks handle repeated eigenvalues (up to the
+//! block size) and make each Cholesky solve work on several right-hand sides at once.
+//!
+//! Small problems (n <= 400) use a dense eigendecomposition of `L + alpha P_c` where `P_c`
+//! projects onto the component indicators and `alpha > ||L||` moves the trivial
+//! eigenvalues above the spectrum.
+
+use crate::error::Error;
+use crate::symcsr::SymCsr;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::matmul::matmul;
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
+    SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+use faer::{Accum, Mat, MatMut, MatRef, Side};
+use faer::{Conj, Par};
+
+/// Default number of non-trivial eigenpairs.
+pub const DEFAULT_K: usize = 15;
+
+/// Matrices up to this dimension are solved densely.
+const DENSE_MAX: usize = 400;
+
+/// Tuning of [`smallest_eigenpairs_with`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LanczosOptions {
+    /// Block size `b` (number of vectors per Krylov step, >= 1; default 4).
+    pub block_size: usize,
+    /// Maximum number of basis vectors before a restart (0 = automatic:
+    /// `max(2k + 2b, k + 4b)`, rounded up to a multiple of `b`).
+    pub basis_size: usize,
+    /// Relative residual tolerance in the shift-inverted problem,
+    /// `||OP v - theta v|| <= tol * theta` (default 1e-10).
+    pub tol: f64,
+    /// Maximum number of restarts before giving up with a warning (default 300).
+    pub max_restarts: usize,
+    /// Shift relative to `||L||_inf` (default 1e-8).
+    pub shift: f64,
+    /// Seed of the deterministic random start block.
+    pub seed: u64,
+}
+
+impl Default for LanczosOptions {
+    fn default() -> Self {
+        LanczosOptions {
+            block_size: 4,
+            basis_size: 0,
+            tol: 1e-10,
+            max_restarts: 300,
+            shift: 1e-8,
+            seed: 0x5eed,
+        }
+    }
+}
+
+/// Smallest non-trivial eigenpairs, in increasing eigenvalue order.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Eigenpairs {
+    /// Eigenvalues (Rayleigh quotients `v^T L v` of the unit vectors), increasing, in the
+    /// units of the matrix entries.
+    pub values: Vec<f64>,
+    /// Eigenvectors scaled to `[-1, 1]` (divided by their largest absolute entry, as the
+    /// paper does), each of length n, sign fixed so that the first entry of largest
+    /// magnitude is `+1`.
+    pub vectors: Vec<Vec<f64>>,
+    /// The same eigenvectors with unit Euclidean norm (mutually orthogonal, same signs),
+    /// for residual checks.
+    pub unit_vectors: Vec<Vec<f64>>,
+    /// Non-fatal problems: fewer pairs than requested, no convergence, large residuals.
+    pub warnings: Vec<String>,
+    /// Number of trivial (zero, per-component constant) eigenpairs skipped.
+    pub n_trivial: usize,
+    /// Number of single right-hand-side Cholesky solves performed (0 for the dense path).
+    pub n_solves: usize,
+}
+
+/// The `k` smallest non-trivial eigenpairs of the graph Laplacian `l` with default
+/// [`LanczosOptions`]; see [`smallest_eigenpairs_with`].
+///
+/// # Errors
+/// As [`smallest_eigenpairs_with`].
+pub fn smallest_eigenpairs(l: &SymCsr, k: usize) -> Result<Eigenpairs, Error> {
+    smallest_eigenpairs_with(l, k, &LanczosOptions::default())
+}
+
+/// The `k` smallest non-trivial eigenpairs of `l`, which must be a weighted graph
+/// Laplacian: symmetric (guaranteed by [`SymCsr`]), off-diagonal entries `<= 0`, every
+/// row summing to zero (up to `1e-10 ||L||_inf`); such a matrix is positive
+/// semi-definite with one zero eigenvalue per connected component.
+///
+/// The trivial pairs (per-component constants) are skipped whatever their number. When
+/// fewer than `k` non-trivial pairs exist (`n - components < k`) all of them are returned
+/// with a warning; `k == 0` returns nothing. Results are deterministic for fixed options
+/// and thread count. See the module documentation for the method.
+///
+/// Output: [`Eigenpairs`] with `min(k, n - components)` pairs; eigenvalues in the units of
+/// `l`, vectors of length `n`.
+///
+/// # Errors
+/// [`Error::Invalid`] for an empty matrix, a positive off-diagonal entry, a non-zero row
+/// sum, or bad options (`block_size == 0`, `tol` not in `(0, 1)`, `shift` not in
+/// `(0, 1)`); [`Error::Numerical`] when the Cholesky factorisation fails even after
+/// raising the shift 10^4-fold, or the dense eigensolver fails.
+pub fn smallest_eigenpairs_with(
+    l: &SymCsr,
+    k: usize,
+    opts: &LanczosOptions,
+) -> Result<Eigenpairs, Error> {
+    let n = l.n;
+    if n == 0 {
+        return Err(Error::invalid("empty matrix"));
+    }
+    if opts.block_size == 0 {
+        return Err(Error::invalid("block_size must be >= 1"));
+    }
+    if !(opts.tol > 0.0 && opts.tol < 1.0) {
+        return Err(Error::invalid(format!(
+            "tol must be in (0, 1), got {}",
+            opts.tol
+        )));
+    }
+    if !(opts.shift > 0.0 && opts.shift < 1.0) {
+        return Err(Error::invalid(format!(
+            "shift must be in (0, 1), got {}",
+            opts.shift
+        )));
+    }
+    let norm = l.norm_inf();
+    for i in 0..n {
+        let (s, e) = (l.offsets[i], l.offsets[i + 1]);
+        let mut sum = 0.0;
+        for p in s..e {
+            if l.cols[p] as usize != i && l.vals[p] > 0.0 {
+                return Err(Error::invalid(format!(
+                    "positive off-diagonal entry ({i}, {}): not a graph Laplacian",
+                    l.cols[p]
+                )));
+            }
+            sum += l.vals[p];
+        }
+        if sum.abs() > 1e-10 * norm {
+            return Err(Error::invalid(format!(
+                "row {i} sums to {sum:e}, not 0: not a graph Laplacian"
+            )));
+        }
+    }
+    let consts = Constants::new(l);
+    let n_eff = n - consts.count;
+    let mut out = Eigenpairs {
+        n_trivial: consts.count,
+        ..Default::default()
+    };
+    let nev = k.min(n_eff);
+    if nev < k {
+        out.warnings.push(format!(
+            "only {n_eff} non-trivial eigenpairs exist ({n} vertices, {} components); returning {nev} of the {k} requested",
+            consts.count
+        ));
+    }
+    if nev == 0 {
+        return Ok(out);
+    }
+    let b = opts.block_size.min(nev);
+    let auto = (2 * nev + 2 * b).max(nev + 4 * b);
+    let m = if opts.basis_size == 0 {
+        auto
+    } else {
+        opts.basis_size.max(nev + 2 * b)
+    };
+    let m = m.div_ceil(b) * b;
+    let (vecs, n_solves) = if n <= DENSE_MAX || m + 2 * b > n_eff {
+        (dense_smallest(l, &consts, nev, norm)?, 0)
+    } else {
+        block_lanczos(l, &consts, nev, b, m, norm, opts, &mut out.warnings)?
+    };
+    out.n_solves = n_solves;
+    finish(l, vecs, norm, &mut out);
+    Ok(out)
+}
+
+/// Per-component constant vectors (the null space of a graph Laplacian).
+struct Constants {
+    comp: Vec<u32>,
+    inv_size: Vec<f64>,
+    count: usize,
+}
+
+impl Constants {
+    fn new(l: &SymCsr) -> Self {
+        // graph of the non-zero off-diagonal entries
+        let n = l.n;
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut nb = Vec::with_capacity(l.nnz());
+        offsets.push(0);
+        for i in 0..n {
+            for p in l.offsets[i]..l.offsets[i + 1] {
+                if l.cols[p] as usize != i && l.vals[p] != 0.0 {
+                    nb.push(l.cols[p]);
+                }
+            }
+            offsets.push(nb.len());
+        }
+        let (comp, count) = mesh_io::topology::csr_components(&offsets, &nb);
+        let mut size = vec![0usize; count];
+        for &c in &comp {
+            size[c as usize] += 1;
+        }
+        Constants {
+            comp,
+            inv_size: size.iter().map(|&s| 1.0 / s as f64).collect(),
+            count,
+        }
+    }
+
+    /// Removes the per-component mean of `x` (orthogonal projection onto the complement
+    /// of the component indicators).
+    fn project(&self, x: &mut [f64]) {
+        if self.count == 1 {
+            let mean = x.iter().sum::<f64>() * self.inv_size[0];
+            x.iter_mut().for_each(|v| *v -= mean);
+            return;
+        }
+        let mut sum = vec![0.0; self.count];
+        for (v, &c) in x.iter().zip(&self.comp) {
+            sum[c as usize] += v;
+        }
+        for (s, w) in sum.iter_mut().zip(&self.inv_size) {
+            *s *= w;
+        }
+        for (v, &c) in x.iter_mut().zip(&self.comp) {
+            *v -= sum[c as usize];
+        }
+    }
+}
+
+/// SplitMix64 (Steele, Lea & Flood 2014): a deterministic source of start vectors.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_f64(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn norm2(a: &[f64]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Dense path: eigenvectors of `L + alpha sum_c u_c u_c^T` for the `nev` smallest
+/// eigenvalues, `alpha = 2 ||L||_inf + 1` (above every eigenvalue of `L`).
+fn dense_smallest(
+    l: &SymCsr,
+    consts: &Constants,
+    nev: usize,
+    norm: f64,
+) -> Result<Vec<Vec<f64>>, Error> {
+    let n = l.n;
+    let alpha = 2.0 * norm + 1.0;
+    let mut a = Mat::<f64>::zeros(n, n);
+    for i in 0..n {
+        for p in l.offsets[i]..l.offsets[i + 1] {
+            a[(i, l.cols[p] as usize)] = l.vals[p];
+        }
+    }
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); consts.count];
+    for (i, &c) in consts.comp.iter().enumerate() {
+        members[c as usize].push(i);
+    }
+    for (c, mem) in members.iter().enumerate() {
+        let w = alpha * consts.inv_size[c];
+        for &i in mem {
+            for &j in mem {
+                a[(i, j)] += w;
+            }
+        }
+    }
+    let evd = a
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| Error::numerical(format!("dense eigensolver: {e:?}")))?;
+    let u = evd.U();
+    Ok((0..nev)
+        .map(|j| (0..n).map(|i| u[(i, j)]).collect())
+        .collect())
+}
+
+/// Lower triangle of `L + s I` in compressed sparse column form (32-bit indices).
+fn shifted_lower(l: &SymCsr, s: f64) -> Result<SparseColMat<u32, f64>, Error> {
+    let n = l.n;
+    let too_big = || Error::invalid("matrix has too many entries for 32-bit indices");
+    let mut col_ptr: Vec<u32> = Vec::with_capacity(n + 1);
+    let mut rows: Vec<u32> = Vec::with_capacity(l.nnz() / 2 + n);
+    let mut vals: Vec<f64> = Vec::with_capacity(l.nnz() / 2 + n);
+    col_ptr.push(0);
+    for j in 0..n {
+        let (a, e) = (l.offsets[j], l.offsets[j + 1]);
+        let mut p = a + l.cols[a..e].partition_point(|&c| (c as usize) < j);
+        let mut d = s;
+        if p < e && l.cols[p] as usize == j {
+            d += l.vals[p];
+            p += 1;
+        }
+        rows.push(j as u32);
+        vals.push(d);
+        rows.extend_from_slice(&l.cols[p..e]);
+        vals.extend_from_slice(&l.vals[p..e]);
+        col_ptr.push(u32::try_from(rows.len()).map_err(|_| too_big())?);
+    }
+    let sym = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
+    Ok(SparseColMat::new(sym, vals))
+}
+
+/// A sparse Cholesky factorisation `L + sI = P^T G G^T P` (AMD ordering) with a reusable
+/// solve workspace for `b` right-hand sides.
+struct Factor {
+    symbolic: SymbolicCholesky<u32>,
+    values: Vec<f64>,
+    buf: MemBuffer,
+}
+
+impl Factor {
+    fn new(a: &SparseColMat<u32, f64>, b: usize, par: Par) -> Result<Self, Error> {
+        let oom = |_| Error::numerical("out of memory in the Cholesky factorisation");
+        // faer picks simplicial or supernodal by its flop-ratio heuristic; forcing either
+        // changed the time on mesh 317 by less than the measurement noise
+        let params = CholeskySymbolicParams {
+            supernodal_flop_ratio_threshold: SupernodalThreshold::AUTO,
+            ..Default::default()
+        };
+        let symbolic =
+            factorize_symbolic_cholesky(a.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
+                .map_err(|e| Error::numerical(format!("symbolic Cholesky: {e:?}")))?;
+        let mut values = vec![0.0f64; symbolic.len_val()];
+        let mut fbuf = MemBuffer::try_new(
+            symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
+        )
+        .map_err(oom)?;
+        symbolic
+            .factorize_numeric_llt::<f64>(
+                &mut values,
+                a.as_ref(),
+                Side::Lower,
+                Default::default(),
+                par,
+                MemStack::new(&mut fbuf),
+                Default::default(),
+            )
+            .map_err(|e| Error::numerical(format!("Cholesky factorisation: {e:?}")))?;
+        let buf =
+            MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(b, par)).map_err(oom)?;
+        Ok(Factor {
+            symbolic,
+            values,
+            buf,
+        })
+    }
+
+    /// `rhs <- (L + sI)^{-1} rhs`.
+    fn solve(&mut self, rhs: MatMut<'_, f64>, par: Par) {
+        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+            Conj::No,
+            rhs,
+            par,
+            MemStack::new(&mut self.buf),
+        );
+    }
+}
+
+/// Shift-invert thick-restart block Lanczos; returns the `nev` Ritz vectors of largest
+/// `theta` (smallest `lambda`) and the number of single-vector solves.
+#[allow(clippy::too_many_arguments)]
+fn block_lanczos(
+    l: &SymCsr,
+    consts: &Constants,
+    nev: usize,
+    b: usize,
+    m: usize,
+    norm: f64,
+    opts: &LanczosOptions,
+    warnings: &mut Vec<String>,
+) -> Result<(Vec<Vec<f64>>, usize), Error> {
+    let n = l.n;
+    let par = faer::get_global_parallelism();
+    // factorise L + sI, raising the shift if rounding makes it indefinite
+    let mut shift = opts.shift * norm;
+    let mut llt = None;
+    for _ in 0..3 {
+        match Factor::new(&shifted_lower(l, shift)?, b, par) {
+            Ok(f) => {
+                llt = Some(f);
+                break;
+            }
+            Err(_) => shift *= 100.0,
+        }
+    }
+    let mut llt = llt.ok_or_else(|| {
+        Error::numerical("Cholesky factorisation of L + sI failed (matrix not PSD?)")
+    })?;
+
+    let cap = m + b;
+    let mut v = vec![0.0f64; n * cap]; // basis, column-major
+    let mut t = Mat::<f64>::zeros(cap, cap); // T = V^T OP V
+    let mut w = vec![0.0f64; n * b]; // work block
+    let mut h = Mat::<f64>::zeros(cap, b);
+    let mut h2 = Mat::<f64>::zeros(cap, b);
+    let mut rng = SplitMix(opts.seed);
+    let mut n_solves = 0usize;
+
+    // start block: random, orthonormal, orthogonal to the constants
+    {
+        for x in w.iter_mut() {
+            *x = rng.next_f64();
+        }
+        for c in 0..b {
+            consts.project(&mut w[c * n..(c + 1) * n]);
+        }
+        let mut r = vec![0.0; b * b];
+        orthonormalize_block(&v[..0], &mut w, b, &mut r, consts, &mut rng);
+        v[..n * b].copy_from_slice(&w);
+    }
+    let mut k = 0usize; // processed columns
+    let mut restarts = 0usize;
+    loop {
+        // expand: process the pending block at columns k..k+b
+        while k + 2 * b <= cap {
+            let j = k + b; // columns in the basis
+            w.copy_from_slice(&v[k * n..j * n]);
+            llt.solve(MatMut::from_column_major_slice_mut(&mut w, n, b), par);
+            n_solves += b;
+            for c in 0..b {
+                consts.project(&mut w[c * n..(c + 1) * n]);
+            }
+            // two passes of block classical Gram-Schmidt against V[:, 0..j]
+            {
+                let vj = MatRef::from_column_major_slice(&v[..j * n], n, j);
+                let mut hj = h.as_mut().subrows_mut(0, j);
+                let mut h2j = h2.as_mut().subrows_mut(0, j);
+                let mut wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
+                matmul(
+                    hj.rb_mut(),
+                    Accum::Replace,
+                    vj.transpose(),
+                    wm.rb(),
+                    1.0,
+                    par,
+                );
+                matmul(wm.rb_mut(), Accum::Add, vj, hj.rb(), -1.0, par);
+                matmul(
+                    h2j.rb_mut(),
+                    Accum::Replace,
+                    vj.transpose(),
+                    wm.rb(),
+                    1.0,
+                    par,
+                );
+                matmul(wm.rb_mut(), Accum::Add, vj, h2j.rb(), -1.0, par);
+                for c in 0..b {
+                    for i in 0..j {
+                        let x = hj[(i, c)] + h2j[(i, c)];
+                        hj[(i, c)] = x;
+                    }
+                }
+            }
+            for c in 0..b {
+                for i in 0..j {
+                    t[(i, k + c)] = h[(i, c)];
+                    t[(k + c, i)] = h[(i, c)];
+                }
+            }
+            // symmetrise the diagonal block
+            for c in 0..b {
+                for c2 in 0..c {
+                    let x = 0.5 * (h[(k + c2, c)] + h[(k + c, c2)]);
+                    t[(k + c2, k + c)] = x;
+                    t[(k + c, k + c2)] = x;
+                }
+            }
+            let mut r = vec![0.0; b * b];
+            orthonormalize_block(&v[..j * n], &mut w, b, &mut r, consts, &mut rng);
+            v[j * n..(j + b) * n].copy_from_slice(&w);
+            for c in 0..b {
+                for c2 in 0..b {
+                    // W = Q R: OP x_c has component r[c2, c] along q_c2
+                    t[(j + c2, k + c)] = r[c2 + c * b];
+                    t[(k + c, j + c2)] = r[c2 + c * b];
+                }
+            }
+            k = j;
+        }
+        // Rayleigh-Ritz on T[0..k, 0..k]
+        let tk = t.as_ref().submatrix(0, 0, k, k).to_owned();
+        let evd = tk
+            .self_adjoint_eigen(Side::Lower)
+            .map_err(|e| Error::numerical(format!("projected eigensolver: {e:?}")))?;
+        let theta: Vec<f64> = (0..k).rev().map(|i| evd.S().column_vector()[i]).collect();
+        let yfull = evd.U();
+        // Ritz vectors in decreasing theta: column i of y is yfull column k-1-i
+        let y = Mat::<f64>::from_fn(k, k, |r, c| yfull[(r, k - 1 - c)]);
+        // residual norms ||C y_i||, C = T[k..k+b, 0..k]
+        let cpl = t.as_ref().submatrix(k, 0, b, k).to_owned();
+        let cy = &cpl * &y;
+        let res: Vec<f64> = (0..k)
+            .map(|i| (0..b).map(|r| cy[(r, i)] * cy[(r, i)]).sum::<f64>().sqrt())
+            .collect();
+        let converged = (0..nev).all(|i| theta[i] > 0.0 && res[i] <= opts.tol * theta[i]);
+        if converged || restarts >= opts.max_restarts {
+            if !converged {
+                let worst = (0..nev)
+                    .map(|i| res[i] / theta[i].abs().max(f64::MIN_POSITIVE))
+                    .fold(0.0, f64::max);
+                warnings.push(format!(
+                    "Lanczos did not converge in {restarts} restarts: worst relative residual {worst:e} > tol {:e}",
+                    opts.tol
+                ));
+            }
+            let vk = MatRef::from_column_major_slice(&v[..k * n], n, k);
+            let x = vk * y.as_ref().subcols(0, nev);
+            return Ok((
+                (0..nev)
+                    .map(|c| (0..n).map(|i| x[(i, c)]).collect())
+                    .collect(),
+                n_solves,
+            ));
+        }
+        restarts += 1;
+        // thick restart: keep the top `keep` Ritz vectors and the pending block
+        let keep = (nev + (k - nev) / 2).min(k - b).max(nev);
+        let u = {
+            let vk = MatRef::from_column_major_slice(&v[..k * n], n, k);
+            vk * y.as_ref().subcols(0, keep)
+        };
+        for c in 0..keep {
+            v[c * n..(c + 1) * n].copy_from_slice(u.col_as_slice(c));
+        }
+        v.copy_within(k * n..(k + b) * n, keep * n);
+        t.fill(0.0);
+        for i in 0..keep {
+            t[(i, i)] = theta[i];
+            for r in 0..b {
+                t[(keep + r, i)] = cy[(r, i)];
+                t[(i, keep + r)] = cy[(r, i)];
+            }
+        }
+        k = keep;
+    }
+}
+
+/// Orthonormalises the `b` columns of `w` (column-major, length `n * b`) against the
+/// first columns `prev` of the basis and each other: `W = Q R` with `r` (b x b,
+/// column-major) the coefficients within the block; columns that are (numerically) in
+/// the span of the previous ones are replaced by random orthonormal directions with a
+/// zero `R` diagonal (deflation).
+fn orthonormalize_block(
+    prev: &[f64],
+    w: &mut [f64],
+    b: usize,
+    r: &mut [f64],
+    consts: &Constants,
+    rng: &mut SplitMix,
+) {
+    let n = w.len() / b;
+    let j = prev.len() / n.max(1);
+    for c in 0..b {
+        let (done, rest) = w.split_at_mut(c * n);
+        let col = &mut rest[..n];
+        let before = norm2(col);
+        for _ in 0..2 {
+            for c2 in 0..c {
+                let q = &done[c2 * n..(c2 + 1) * n];
+                let d = dot(q, col);
+                col.iter_mut().zip(q).for_each(|(x, y)| *x -= d * y);
+                r[c2 + c * b] += d;
+            }
+        }
+        let nrm = norm2(col);
+        if nrm > 1e-10 * before && nrm > 0.0 {
+            col.iter_mut().for_each(|x| *x /= nrm);
+            r[c + c * b] = nrm;
+            continue;
+        }
+        // deflation: a fresh random direction orthogonal to everything so far
+        r[c + c * b] = 0.0;
+        for _attempt in 0..3 {
+            col.iter_mut().for_each(|x| *x = rng.next_f64());
+            consts.project(col);
+            for _ in 0..2 {
+                for c2 in 0..j {
+                    let q = &prev[c2 * n..(c2 + 1) * n];
+                    let d = dot(q, col);
+                    col.iter_mut().zip(q).for_each(|(x, y)| *x -= d * y);
+                }
+                for c2 in 0..c {
+                    let q = &done[c2 * n..(c2 + 1) * n];
+                    let d = dot(q, col);
+                    col.iter_mut().zip(q).for_each(|(x, y)| *x -= d * y);
+                }
+            }
+            let nrm = norm2(col);
+            if nrm > 1e-8 {
+                col.iter_mut().for_each(|x| *x /= nrm);
+                break;
+            }
+        }
+    }
+}
+
+/// Rayleigh quotients, residual check, ordering, sign convention and scaling.
+fn finish(l: &SymCsr, vecs: Vec<Vec<f64>>, norm: f64, out: &mut Eigenpairs) {
+    let mut pairs: Vec<(f64, Vec<f64>)> = vecs
+        .into_iter()
+        .map(|mut x| {
+            let nx = norm2(&x);
+            if nx > 0.0 {
+                x.iter_mut().for_each(|v| *v /= nx);
+            }
+            let lx = l.matvec_unchecked(&x);
+            let lambda = dot(&x, &lx);
+            let res = lx
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - lambda * b).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            if res > 1e-8 * norm {
+                out.warnings.push(format!(
+                    "eigenpair lambda = {lambda:e} has residual {res:e} > 1e-8 ||L||"
+                ));
+            }
+            (lambda, x)
+        })
+        .collect();
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (lambda, mut x) in pairs {
+        let mut best = 0usize;
+        for (i, v) in x.iter().enumerate() {
+            if v.abs() > x[best].abs() {
+                best = i;
+            }
+        }
+        let m = x.get(best).copied().unwrap_or(0.0);
+        if m < 0.0 {
+            x.iter_mut().for_each(|v| *v = -*v);
+        }
+        let scale = m.abs();
+        let scaled: Vec<f64> = if scale > 0.0 {
+            x.iter().map(|v| v / scale).collect()
+        } else {
+            x.clone()
+        };
+        out.values.push(lambda);
+        out.vectors.push(scaled);
+        out.unit_vectors.push(x);
+    }
+}
