@@ -1,0 +1,92 @@
+//! Per-face SDF of one mesh: `cargo run --release -p sdf --example sdf -- MESH.off OUT.txt
+//! [--rays N] [--cone DEGREES] [--threads N]`.
+//!
+//! Writes one raw SDF value per face (mesh units, `%.17g`-like shortest round-trip), `-1`
+//! for faces none of whose rays counted (CGAL's marker, so the file compares directly with
+//! CGAL's `ID.sdf_raw.txt`). Prints one tab-separated line to stdout:
+//! `faces rays wall_s cpu_s mrays_per_s missed`, timing only `face_sdf` (BVH build
+//! included, file reading excluded); `cpu_s` is process CPU time
+//! (`CLOCK_PROCESS_CPUTIME_ID`, all threads) and `mrays_per_s = faces * rays / wall_s / 1e6`.
+
+use std::io::Write;
+use std::process::ExitCode;
+
+fn cpu_seconds() -> f64 {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes into the timespec we pass and reads nothing else.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return f64::NAN;
+    }
+    ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+}
+
+fn run() -> Result<(), String> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut pos = Vec::new();
+    let mut params = sdf::SdfParams::default();
+    let mut threads = 0usize;
+    let mut i = 0;
+    while i < args.len() {
+        let val = |i: usize| args.get(i + 1).ok_or(format!("{} needs a value", args[i]));
+        match args[i].as_str() {
+            "--rays" => params.rays = val(i)?.parse().map_err(|e| format!("--rays: {e}"))?,
+            "--cone" => {
+                params.cone_angle_deg = val(i)?.parse().map_err(|e| format!("--cone: {e}"))?
+            }
+            "--threads" => threads = val(i)?.parse().map_err(|e| format!("--threads: {e}"))?,
+            a => {
+                pos.push(a.to_string());
+                i += 1;
+                continue;
+            }
+        }
+        i += 2;
+    }
+    if pos.len() != 2 {
+        return Err("usage: sdf MESH OUT.txt [--rays N] [--cone DEGREES] [--threads N]".into());
+    }
+    if threads > 0 {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build_global()
+            .map_err(|e| e.to_string())?;
+    }
+    let mesh = mesh_io::read(std::path::Path::new(&pos[0])).map_err(|e| e.to_string())?;
+    let (w0, c0) = (std::time::Instant::now(), cpu_seconds());
+    let s = sdf::face_sdf(&mesh, &params).map_err(|e| e.to_string())?;
+    let (wall, cpu) = (w0.elapsed().as_secs_f64(), cpu_seconds() - c0);
+    let mut out = String::with_capacity(s.raw.len() * 20);
+    for (x, m) in s.raw.iter().zip(&s.missed) {
+        if *m {
+            out.push_str("-1\n");
+        } else {
+            out.push_str(&format!("{x}\n"));
+        }
+    }
+    std::fs::File::create(&pos[1])
+        .and_then(|mut f| f.write_all(out.as_bytes()))
+        .map_err(|e| format!("{}: {e}", pos[1]))?;
+    let rays = mesh.triangles.len() * params.rays;
+    println!(
+        "{}\t{}\t{wall:.6}\t{cpu:.6}\t{:.3}\t{}",
+        mesh.triangles.len(),
+        params.rays,
+        rays as f64 / wall / 1e6,
+        s.n_missed()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sdf: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,750 @@
+//! Bounding volume hierarchy over a mesh's triangles answering closest-hit ray queries.
+//!
+//! Build: binned surface area heuristic (Wald, "On fast construction of SAH-based bounding
+//! volume hierarchies", IEEE RT 2007): at each node the triangle centroids are binned into
+//! 16 bins per axis and the split minimising `A_L N_L + A_R N_R` (surface areas of the
+//! child boxes times triangle counts) is taken when `C_t + (A_L N_L + A_R N_R) / A < N`
+//! (node visit cost `C_t = 1` triangle test); nodes above 8 triangles are always split
+//! (object median when every centroid falls in one bin). The binary tree is then
+//! collapsed into a 4-wide tree (each 4-wide node takes the children of its binary node,
+//! repeatedly opening the inner child of largest area until it has four; Wald, Benthin,
+//! Boulos, "Getting rid of packets", IEEE RT 2008), whose four child boxes are tested at
+//! once with SSE. Traversal keeps an explicit stack of deferred children with their entry
+//! distances, descends into the nearest hit child first and drops deferred children
+//! entered beyond the best hit.
+//!
+//! Intersection: Möller–Trumbore ("Fast, minimum storage ray/triangle intersection",
+//! J. Graphics Tools 1997) in `f32` on coordinates relative to the bounding box centre,
+//! edges inclusive (`u, v >= 0`, `u + v <= 1`), `det == 0` (ray parallel to the plane)
+//! never hits. Node boxes are widened by `1e-5` of the scene's bounding box diagonal
+//! so that `f32` rounding never culls a triangle lying on a box face. Hit distances
+//! therefore carry a relative error of about `1e-6` of the scene size.
+//!
+//! Zero-area triangles (`(b - a) x (c - a) == 0` in `f64`) and triangles with an
+//! out-of-range index are left out, as CGAL's SDF leaves out collinear faces.
+
+use mesh_io::Mesh;
+use std::mem::MaybeUninit;
+
+const BINS: usize = 16;
+const MAX_LEAF: usize = 8;
+const STACK: usize = 192;
+/// Cost of visiting a node relative to one triangle test, in the SAH.
+const TRAVERSAL_COST: f32 = 1.0;
+
+/// A ray hit: `origin + t * dir` lies on triangle `tri` (index into `mesh.triangles`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    /// Ray parameter, in units of `|dir|` (mesh units for a unit `dir`), `0 < t <= tmax`.
+    pub t: f64,
+    /// Index of the hit triangle in the mesh the BVH was built from.
+    pub tri: u32,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
+struct Node {
+    lo: [f32; 3],
+    /// Interior: index of the left child (right child = left + 1). Leaf: first triangle.
+    first: u32,
+    hi: [f32; 3],
+    /// 0 for an interior node, else the number of triangles of the leaf.
+    count: u32,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Pair([Node; 2]);
+
+impl Node {
+    fn area(&self) -> f32 {
+        Aabb {
+            lo: self.lo,
+            hi: self.hi,
+        }
+        .half_area()
+    }
+}
+
+/// Flag of [`Node4::child`] for a leaf slot (the rest is the first triangle).
+const LEAF: u32 = 1 << 31;
+
+/// A 4-wide node: child boxes in structure-of-arrays form (`lo[axis][slot]`), for each
+/// slot either an inner node index, or `LEAF | first triangle` with `count` triangles;
+/// unused slots have `count == EMPTY` and NaN coordinates (never hit, see `Ray::slab4`).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct Node4 {
+    lo: [[f32; 4]; 3],
+    hi: [[f32; 4]; 3],
+    child: [u32; 4],
+    count: [u32; 4],
+}
+
+const EMPTY: u32 = u32::MAX;
+
+impl Node4 {
+    const EMPTY: Node4 = Node4 {
+        lo: [[f32::NAN; 4]; 3],
+        hi: [[f32::NAN; 4]; 3],
+        child: [0; 4],
+        count: [EMPTY; 4],
+    };
+    fn set(&mut self, slot: usize, b: &Node, child: u32, count: u32) {
+        for k in 0..3 {
+            self.lo[k][slot] = b.lo[k];
+            self.hi[k][slot] = b.hi[k];
+        }
+        self.child[slot] = child;
+        self.count[slot] = count;
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+#[repr(C)]
+struct Tri {
+    v0: [f32; 3],
+    e1: [f32; 3],
+    e2: [f32; 3],
+}
+
+/// A BVH over the non-degenerate triangles of a mesh (module docs). Immutable after
+/// [`Bvh::new`]; queries are `&self` and may run from many threads.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    /// 4-wide nodes, root first.
+    nodes: Vec<Node4>,
+    tris: Vec<Tri>,
+    ids: Vec<u32>,
+    center: [f64; 3],
+    lo: [f64; 3],
+    hi: [f64; 3],
+}
+
+#[derive(Clone, Copy)]
+struct Aabb {
+    lo: [f32; 3],
+    hi: [f32; 3],
+}
+
+impl Aabb {
+    const EMPTY: Aabb = Aabb {
+        lo: [f32::INFINITY; 3],
+        hi: [f32::NEG_INFINITY; 3],
+    };
+    fn grow_point(&mut self, p: [f32; 3]) {
+        for k in 0..3 {
+            self.lo[k] = self.lo[k].min(p[k]);
+            self.hi[k] = self.hi[k].max(p[k]);
+        }
+    }
+    fn grow(&mut self, b: &Aabb) {
+        for k in 0..3 {
+            self.lo[k] = self.lo[k].min(b.lo[k]);
+            self.hi[k] = self.hi[k].max(b.hi[k]);
+        }
+    }
+    fn half_area(&self) -> f32 {
+        let d = [
+            self.hi[0] - self.lo[0],
+            self.hi[1] - self.lo[1],
+            self.hi[2] - self.lo[2],
+        ];
+        if d[0] < 0.0 {
+            return 0.0;
+        }
+        d[0] * d[1] + d[1] * d[2] + d[2] * d[0]
+    }
+}
+
+impl Bvh {
+    /// Builds the hierarchy over `mesh`'s triangles (module docs). Never fails: an empty
+    /// mesh, or one whose triangles are all degenerate, gives a BVH that never hits.
+    /// Cost `O(T log T)` time, about `100 T` bytes.
+    pub fn new(mesh: &Mesh) -> Bvh {
+        let nv = mesh.vertices.len();
+        let mut keep: Vec<u32> = Vec::with_capacity(mesh.triangles.len());
+        let mut lo = [f64::INFINITY; 3];
+        let mut hi = [f64::NEG_INFINITY; 3];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            if tri.iter().any(|&i| i as usize >= nv) {
+                continue;
+            }
+            let [a, b, c] = tri.map(|i| mesh.vertices[i as usize]);
+            let n = crate::vec3::cross(crate::vec3::sub(b, a), crate::vec3::sub(c, a));
+            let l2 = crate::vec3::dot(n, n);
+            if !(l2 > 0.0 && l2.is_finite()) {
+                continue;
+            }
+            for p in [a, b, c] {
+                for k in 0..3 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            keep.push(t as u32);
+        }
+        if keep.is_empty() {
+            return Bvh {
+                nodes: Vec::new(),
+                tris: Vec::new(),
+                ids: Vec::new(),
+                center: [0.0; 3],
+                lo: [0.0; 3],
+                hi: [0.0; 3],
+            };
+        }
+        let center = [
+            0.5 * (lo[0] + hi[0]),
+            0.5 * (lo[1] + hi[1]),
+            0.5 * (lo[2] + hi[2]),
+        ];
+        let rel = |p: [f64; 3]| -> [f32; 3] {
+            [
+                (p[0] - center[0]) as f32,
+                (p[1] - center[1]) as f32,
+                (p[2] - center[2]) as f32,
+            ]
+        };
+        let diag = crate::vec3::norm(crate::vec3::sub(hi, lo));
+        let pad = (1e-5 * diag) as f32 + f32::MIN_POSITIVE;
+
+        let n = keep.len();
+        let mut boxes = Vec::with_capacity(n);
+        let mut cents = Vec::with_capacity(n);
+        let mut verts = Vec::with_capacity(n);
+        for &t in &keep {
+            let v = mesh.triangles[t as usize].map(|i| rel(mesh.vertices[i as usize]));
+            let mut b = Aabb::EMPTY;
+            for p in v {
+                b.grow_point(p);
+            }
+            cents.push([
+                0.5 * (b.lo[0] + b.hi[0]),
+                0.5 * (b.lo[1] + b.hi[1]),
+                0.5 * (b.lo[2] + b.hi[2]),
+            ]);
+            boxes.push(b);
+            verts.push(v);
+        }
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        let mut pairs: Vec<Pair> = Vec::with_capacity(n / 2 + 1);
+        pairs.push(Pair::default());
+        // (node index, first, count)
+        let mut work: Vec<(usize, usize, usize)> = vec![(0, 0, n)];
+        while let Some((ni, first, count)) = work.pop() {
+            let mut bb = Aabb::EMPTY;
+            let mut cb = Aabb::EMPTY;
+            for &i in &order[first..first + count] {
+                bb.grow(&boxes[i as usize]);
+                cb.grow_point(cents[i as usize]);
+            }
+            let leaf = |pairs: &mut Vec<Pair>| {
+                pairs[ni >> 1].0[ni & 1] = Node {
+                    lo: [bb.lo[0] - pad, bb.lo[1] - pad, bb.lo[2] - pad],
+                    first: first as u32,
+                    hi: [bb.hi[0] + pad, bb.hi[1] + pad, bb.hi[2] + pad],
+                    count: count as u32,
+                };
+            };
+            if count <= 2 {
+                leaf(&mut pairs);
+                continue;
+            }
+            let split = best_split(&order[first..first + count], &boxes, &cents, &cb);
+            let mid = match split {
+                Some((axis, k, cost))
+                    if cost < bb.half_area() * (count as f32 - TRAVERSAL_COST)
+                        || count > MAX_LEAF =>
+                {
+                    let (s, c) = (&mut order[first..first + count], &cents);
+                    let (lo, scale) = (cb.lo[axis], BINS as f32 / (cb.hi[axis] - cb.lo[axis]));
+                    let m = partition(s, |i| bin(c[i as usize][axis], lo, scale) < k);
+                    if m == 0 || m == count {
+                        count / 2
+                    } else {
+                        m
+                    }
+                }
+                None if count > MAX_LEAF => {
+                    // every centroid in one bin along every axis: object median on the
+                    // widest axis
+                    let axis = widest(&cb);
+                    let c = &cents;
+                    order[first..first + count].sort_unstable_by(|&a, &b| {
+                        c[a as usize][axis].total_cmp(&c[b as usize][axis])
+                    });
+                    count / 2
+                }
+                _ => {
+                    leaf(&mut pairs);
+                    continue;
+                }
+            };
+            let left = 2 * pairs.len();
+            pairs.push(Pair::default());
+            pairs[ni >> 1].0[ni & 1] = Node {
+                lo: [bb.lo[0] - pad, bb.lo[1] - pad, bb.lo[2] - pad],
+                first: left as u32,
+                hi: [bb.hi[0] + pad, bb.hi[1] + pad, bb.hi[2] + pad],
+                count: 0,
+            };
+            work.push((left + 1, first + mid, count - mid));
+            work.push((left, first, mid));
+        }
+        let tris = order
+            .iter()
+            .map(|&i| {
+                let [a, b, c] = verts[i as usize];
+                Tri {
+                    v0: a,
+                    e1: [b[0] - a[0], b[1] - a[1], b[2] - a[2]],
+                    e2: [c[0] - a[0], c[1] - a[1], c[2] - a[2]],
+                }
+            })
+            .collect();
+        let ids = order.iter().map(|&i| keep[i as usize]).collect();
+        let node = |i: usize| pairs[i >> 1].0[i & 1];
+        let mut wide: Vec<Node4> = Vec::with_capacity(pairs.len() / 2 + 1);
+        wide.push(Node4::EMPTY);
+        // (binary node, wide node to fill)
+        let mut todo = vec![(0usize, 0usize)];
+        if node(0).count > 0 {
+            // a root leaf: one wide node with one leaf slot
+            wide[0].set(0, &node(0), node(0).first | LEAF, node(0).count);
+            todo.clear();
+        }
+        while let Some((bi, wi)) = todo.pop() {
+            // open the largest interior child until there are 4 (or only leaves)
+            let b = node(bi);
+            let mut kids: Vec<usize> = vec![b.first as usize, b.first as usize + 1];
+            while kids.len() < 4 {
+                let open = kids
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, &k)| node(k).count == 0)
+                    .max_by(|a, b| node(*a.1).area().total_cmp(&node(*b.1).area()))
+                    .map(|(j, _)| j);
+                let Some(j) = open else { break };
+                let k = kids.swap_remove(j);
+                kids.push(node(k).first as usize);
+                kids.push(node(k).first as usize + 1);
+            }
+            for (slot, &k) in kids.iter().enumerate() {
+                let c = node(k);
+                if c.count > 0 {
+                    wide[wi].set(slot, &c, c.first | LEAF, c.count);
+                } else {
+                    let w = wide.len();
+                    wide.push(Node4::EMPTY);
+                    wide[wi].set(slot, &c, w as u32, 0);
+                    todo.push((k, w));
+                }
+            }
+        }
+        Bvh {
+            nodes: wide,
+            tris,
+            ids,
+            center,
+            lo,
+            hi,
+        }
+    }
+
+    /// Number of triangles in the hierarchy (non-degenerate triangles of the mesh).
+    pub fn n_triangles(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Mesh triangle indices in leaf order (depth-first order of the leaves). Consecutive
+    /// entries are close in space, so casting rays from triangles in this order keeps the
+    /// traversal cache-friendly. Degenerate triangles are not listed.
+    pub fn leaf_order(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// Number of 4-wide nodes; 0 for an empty hierarchy.
+    pub fn n_nodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// `f64` bounding box `(min, max)` of the triangles in the hierarchy, mesh units;
+    /// `None` when it holds no triangle.
+    pub fn bounds(&self) -> Option<([f64; 3], [f64; 3])> {
+        if self.ids.is_empty() {
+            None
+        } else {
+            Some((self.lo, self.hi))
+        }
+    }
+
+    /// Closest hit of the ray `origin + t dir`, `0 < t <= tmax` (`t` in units of `|dir|`).
+    /// `None` when nothing is hit, when `dir` is zero, or when an input is not finite.
+    pub fn intersect(&self, origin: [f64; 3], dir: [f64; 3], tmax: f64) -> Option<Hit> {
+        self.intersect_skip(origin, dir, tmax, |_| false)
+    }
+
+    /// [`Bvh::intersect`] ignoring every triangle `tri` (mesh index) with `skip(tri)`; the
+    /// closest non-skipped hit is returned. `skip` is called only for triangles the ray
+    /// actually crosses closer than the best hit so far.
+    pub fn intersect_skip(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        tmax: f64,
+        skip: impl Fn(u32) -> bool,
+    ) -> Option<Hit> {
+        if self.nodes.is_empty() || tmax.is_nan() || tmax <= 0.0 {
+            return None;
+        }
+        if !(origin.iter().chain(dir.iter()).all(|x| x.is_finite())) || dir == [0.0; 3] {
+            return None;
+        }
+        let ray = Ray::new(
+            [
+                (origin[0] - self.center[0]) as f32,
+                (origin[1] - self.center[1]) as f32,
+                (origin[2] - self.center[2]) as f32,
+            ],
+            [dir[0] as f32, dir[1] as f32, dir[2] as f32],
+        );
+        let mut best = tmax.min(f32::MAX as f64) as f32;
+        let mut best_id = u32::MAX;
+        // deferred children: (child code, count, entry distance)
+        let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
+        let mut sp = 0usize;
+        // current subtree: inner node index, or LEAF | first triangle with `n` triangles
+        let (mut c, mut n) = (0u32, 0u32);
+        loop {
+            if c & LEAF != 0 {
+                let first = (c & !LEAF) as usize;
+                for k in first..first + n as usize {
+                    if let Some(t) = ray.moller_trumbore(&self.tris[k]) {
+                        if t < best && !skip(self.ids[k]) {
+                            best = t;
+                            best_id = self.ids[k];
+                        }
+                    }
+                }
+            } else {
+                let node = &self.nodes[c as usize];
+                let d = ray.slab4(node, best);
+                // hit slots sorted by entry distance, farthest first
+                let mut hit = [(0u32, 0u32, 0.0f32); 4];
+                let mut nh = 0;
+                for s in 0..4 {
+                    if d[s] != f32::INFINITY {
+                        let mut j = nh;
+                        while j > 0 && hit[j - 1].2 < d[s] {
+                            hit[j] = hit[j - 1];
+                            j -= 1;
+                        }
+                        hit[j] = (node.child[s], node.count[s], d[s]);
+                        nh += 1;
+                    }
+                }
+                if nh > 0 {
+                    // defer all but the nearest, descend into the nearest
+                    for &h in &hit[..nh - 1] {
+                        if sp < STACK {
+                            stack[sp] = MaybeUninit::new(h);
+                            sp += 1;
+                        } else if let Some(r) = self.sub_query(h.0, h.1, &ray, best, &skip) {
+                            // stack full (tree deeper than about 60, pathological input)
+                            best = r.0;
+                            best_id = r.1;
+                        }
+                    }
+                    (c, n) = (hit[nh - 1].0, hit[nh - 1].1);
+                    continue;
+                }
+            }
+            // pop the nearest deferred subtree the current best hit does not exclude
+            loop {
+                if sp == 0 {
+                    return if best_id == u32::MAX {
+                        None
+                    } else {
+                        Some(Hit {
+                            t: best as f64,
+                            tri: best_id,
+                        })
+                    };
+                }
+                sp -= 1;
+                // SAFETY: every entry below the stack pointer was written by a push above
+                let (pc, pn, dist) = unsafe { stack[sp].assume_init() };
+                if dist <= best {
+                    (c, n) = (pc, pn);
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Closest hit below `best` in the subtree of child code `c` (leaf with `n` triangles
+    /// or inner node), by recursion: the stack overflow path.
+    fn sub_query(
+        &self,
+        c: u32,
+        n: u32,
+        ray: &Ray,
+        best: f32,
+        skip: &impl Fn(u32) -> bool,
+    ) -> Option<(f32, u32)> {
+        let mut out: Option<(f32, u32)> = None;
+        let mut b = best;
+        if c & LEAF != 0 {
+            let first = (c & !LEAF) as usize;
+            for k in first..first + n as usize {
+                if let Some(t) = ray.moller_trumbore(&self.tris[k]) {
+                    if t < b && !skip(self.ids[k]) {
+                        b = t;
+                        out = Some((t, self.ids[k]));
+                    }
+                }
+            }
+        } else {
+            let node = &self.nodes[c as usize];
+            let d = ray.slab4(node, b);
+            for s in 0..4 {
+                if d[s] <= b {
+                    if let Some(h) = self.sub_query(node.child[s], node.count[s], ray, b, skip) {
+                        b = h.0;
+                        out = Some(h);
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A ray in the BVH's centred `f32` frame with its precomputed reciprocal direction.
+struct Ray {
+    o: [f32; 3],
+    d: [f32; 3],
+    inv: [f32; 3],
+    /// `o * inv`, so that slab distances are `lo * inv - o_inv`
+    o_inv: [f32; 3],
+}
+
+impl Ray {
+    fn new(o: [f32; 3], d: [f32; 3]) -> Ray {
+        let inv = [safe_inv(d[0]), safe_inv(d[1]), safe_inv(d[2])];
+        Ray {
+            o,
+            d,
+            inv,
+            o_inv: [o[0] * inv[0], o[1] * inv[1], o[2] * inv[2]],
+        }
+    }
+
+    /// Entry parameters of the ray into the four child boxes of `n` (`+inf` for a box it
+    /// misses within `[0, tmax]` and for unused slots, whose coordinates are NaN).
+    ///
+    /// `t0 = max(t0, a)` / `t1 = min(t1, b)` are written as `if t0 > a { t0 } else { a }`,
+    /// the semantics of SSE `maxps` / `minps`: a NaN `a` replaces `t0`, so an all-NaN slot
+    /// ends with a NaN `t0` and fails `t0 <= t1`.
+    #[inline(always)]
+    fn slab4(&self, n: &Node4, tmax: f32) -> [f32; 4] {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::*;
+            // SAFETY: SSE is part of the x86_64 baseline; the loads read the 16-byte
+            // aligned `[f32; 4]` rows of a `Node4` (align 64, rows at multiples of 16).
+            unsafe {
+                let mut t0 = _mm_setzero_ps();
+                let mut t1 = _mm_set1_ps(tmax);
+                for k in 0..3 {
+                    let (near, far) = if self.inv[k] >= 0.0 {
+                        (&n.lo[k], &n.hi[k])
+                    } else {
+                        (&n.hi[k], &n.lo[k])
+                    };
+                    let inv = _mm_set1_ps(self.inv[k]);
+                    let oi = _mm_set1_ps(self.o_inv[k]);
+                    let a = _mm_sub_ps(_mm_mul_ps(_mm_load_ps(near.as_ptr()), inv), oi);
+                    let b = _mm_sub_ps(_mm_mul_ps(_mm_load_ps(far.as_ptr()), inv), oi);
+                    t0 = _mm_max_ps(t0, a);
+                    t1 = _mm_min_ps(t1, b);
+                }
+                let hit = _mm_cmple_ps(t0, t1);
+                let r = _mm_or_ps(
+                    _mm_and_ps(hit, t0),
+                    _mm_andnot_ps(hit, _mm_set1_ps(f32::INFINITY)),
+                );
+                let mut out = [0.0f32; 4];
+                _mm_storeu_ps(out.as_mut_ptr(), r);
+                out
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let mut t0 = [0.0f32; 4];
+            let mut t1 = [tmax; 4];
+            for k in 0..3 {
+                let (near, far) = if self.inv[k] >= 0.0 {
+                    (&n.lo[k], &n.hi[k])
+                } else {
+                    (&n.hi[k], &n.lo[k])
+                };
+                for s in 0..4 {
+                    let a = near[s] * self.inv[k] - self.o_inv[k];
+                    let b = far[s] * self.inv[k] - self.o_inv[k];
+                    t0[s] = if t0[s] > a { t0[s] } else { a };
+                    t1[s] = if t1[s] < b { t1[s] } else { b };
+                }
+            }
+            let mut out = [f32::INFINITY; 4];
+            for s in 0..4 {
+                if t0[s] <= t1[s] {
+                    out[s] = t0[s];
+                }
+            }
+            out
+        }
+    }
+
+    /// Möller–Trumbore: parameter `t > 0` of the hit with the triangle.
+    #[inline(always)]
+    fn moller_trumbore(&self, tri: &Tri) -> Option<f32> {
+        let (o, d) = (self.o, self.d);
+        let p = cross32(d, tri.e2);
+        let det = dot32(tri.e1, p);
+        if det == 0.0 {
+            return None;
+        }
+        let inv = 1.0 / det;
+        let s = [o[0] - tri.v0[0], o[1] - tri.v0[1], o[2] - tri.v0[2]];
+        let u = dot32(s, p) * inv;
+        if !(0.0..=1.0).contains(&u) {
+            return None;
+        }
+        let q = cross32(s, tri.e1);
+        let v = dot32(d, q) * inv;
+        if !(v >= 0.0 && u + v <= 1.0) {
+            return None;
+        }
+        let t = dot32(tri.e2, q) * inv;
+        if t > 0.0 && t.is_finite() {
+            Some(t)
+        } else {
+            None
+        }
+    }
+}
+
+/// `1 / x` with `|x|` raised to at least `1e-30` (sign kept, `+0` for zero). The result
+/// is finite, so slab products are never `0 * inf = NaN`: for a ray parallel to a slab
+/// they are 0 or `±1e30` times the gap, i.e. the slab accepts the ray exactly when the
+/// origin lies within it.
+#[inline(always)]
+fn safe_inv(x: f32) -> f32 {
+    const TINY: f32 = 1e-30;
+    if x.abs() < TINY {
+        if x.is_sign_negative() {
+            -1.0 / TINY
+        } else {
+            1.0 / TINY
+        }
+    } else {
+        1.0 / x
+    }
+}
+
+#[inline(always)]
+fn dot32(a: [f32; 3], b: [f32; 3]) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline(always)]
+fn cross32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn widest(b: &Aabb) -> usize {
+    let e = [b.hi[0] - b.lo[0], b.hi[1] - b.lo[1], b.hi[2] - b.lo[2]];
+    if e[0] >= e[1] && e[0] >= e[2] {
+        0
+    } else if e[1] >= e[2] {
+        1
+    } else {
+        2
+    }
+}
+
+/// Bin of centroid coordinate `c` for bins starting at `lo`, `scale` bins per unit.
+#[inline]
+fn bin(c: f32, lo: f32, scale: f32) -> usize {
+    (((c - lo) * scale) as usize).min(BINS - 1)
+}
+
+/// Best binned SAH split `(axis, k, cost)` of the triangles `idx` (bins `< k` go left);
+/// `None` when the centroids have zero extent on every axis.
+fn best_split(
+    idx: &[u32],
+    boxes: &[Aabb],
+    cents: &[[f32; 3]],
+    cb: &Aabb,
+) -> Option<(usize, usize, f32)> {
+    let mut best: Option<(usize, usize, f32)> = None;
+    for axis in 0..3 {
+        let (lo, hi) = (cb.lo[axis], cb.hi[axis]);
+        let ext = hi - lo;
+        if ext.is_nan() || ext <= 0.0 {
+            continue;
+        }
+        let scale = BINS as f32 / ext;
+        let mut bb = [Aabb::EMPTY; BINS];
+        let mut cnt = [0u32; BINS];
+        for &i in idx {
+            let b = bin(cents[i as usize][axis], lo, scale);
+            cnt[b] += 1;
+            bb[b].grow(&boxes[i as usize]);
+        }
+        // sweep: left areas/counts for splits after bin k
+        let mut la = [0.0f32; BINS];
+        let mut lc = [0u32; BINS];
+        let mut acc = Aabb::EMPTY;
+        let mut c = 0;
+        for k in 0..BINS {
+            acc.grow(&bb[k]);
+            c += cnt[k];
+            la[k] = acc.half_area();
+            lc[k] = c;
+        }
+        let mut acc = Aabb::EMPTY;
+        let mut c = 0;
+        for k in (1..BINS).rev() {
+            acc.grow(&bb[k]);
+            c += cnt[k];
+            let (nl, nr) = (lc[k - 1], c);
+            if nl == 0 || nr == 0 {
+                continue;
+            }
+            let cost = la[k - 1] * nl as f32 + acc.half_area() * nr as f32;
+            if best.is_none_or(|b| cost < b.2) {
+                best = Some((axis, k, cost));
+            }
+        }
+    }
+    best
+}
+
+/// Moves the items with `pred` to the front; returns how many there are.
+fn partition(s: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
+    let mut m = 0;
+    for i in 0..s.len() {
+        if pred(s[i]) {
+            s.swap(i, m);
+            m += 1;
+        }
+    }
+    m
+}

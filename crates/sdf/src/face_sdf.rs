@@ -1,0 +1,170 @@
+//! Per-face shape diameter function (CGAL 5.5.1 `CGAL::sdf_values(mesh, map, cone, rays,
+//! postprocess = false)`, plus filling and log normalisation).
+//!
+//! For face `f = (a, b, c)` with outward normal `n = (b - a) x (c - a) / |.|` and centroid
+//! `p = (a + b + c) / 3`, the rays `p + t d_i` go in the directions `d_i` of
+//! [`crate::cone::cone_directions`] around `-n`, up to `t = ` the bounding box diagonal of
+//! the mesh (CGAL casts segments of that length). Each ray's closest hit on a face other
+//! than `f` counts when it sees the hit face from its inside, `dot(d_i, n_hit) > 0` (CGAL's
+//! "acute angle" test); otherwise the ray counts as missed (the ray is not continued).
+//! `SDF(f)` is the [`crate::robust_mean::robust_mean`] of the counted lengths.
+//! Zero-area faces cast no rays.
+
+use crate::cone::{cone_directions_into, vogel_disk};
+use crate::fill_missed::fill_missed;
+use crate::robust_mean::robust_mean;
+use crate::vec3::{add, cross, dot, norm, scale, sub};
+use crate::{normalize_log, Bvh, Error, SdfParams};
+use mesh_io::Mesh;
+use rayon::prelude::*;
+
+/// Per-face SDF. All vectors have one entry per triangle of the mesh, in mesh order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FaceSdf {
+    /// SDF in mesh units (a length: the local diameter of the shape). Faces flagged in
+    /// `missed` hold the value [`crate::fill_missed::fill_missed`] gives them (mean of
+    /// neighbouring faces across edges, propagated; else the mean over counted faces;
+    /// else 0). Never NaN.
+    pub raw: Vec<f64>,
+    /// [`normalize_log()`] of `raw` with [`SdfParams::alpha`], in `[0, 1]`.
+    pub normalized: Vec<f64>,
+    /// `true` for a face none of whose rays counted (open surface, zero-area face, or
+    /// every closest hit seen from outside); CGAL writes `-1` for these.
+    pub missed: Vec<bool>,
+}
+
+impl FaceSdf {
+    /// Number of faces flagged in `missed`.
+    pub fn n_missed(&self) -> usize {
+        self.missed.iter().filter(|m| **m).count()
+    }
+}
+
+/// Per-face SDF of `mesh` (module docs), parallel over faces (rayon).
+///
+/// Cost: `T * params.rays` ray casts plus an `O(T log T)` BVH build.
+///
+/// # Errors
+/// [`Error::InvalidParam`] when `params` fails [`SdfParams::validate`];
+/// [`Error::InvalidMesh`] when the mesh breaks its invariants; [`Error::EmptyMesh`] when
+/// it has no triangle.
+pub fn face_sdf(mesh: &Mesh, params: &SdfParams) -> Result<FaceSdf, Error> {
+    params.validate()?;
+    mesh.validate("sdf input")
+        .map_err(|e| Error::InvalidMesh(e.to_string()))?;
+    if mesh.triangles.is_empty() {
+        return Err(Error::EmptyMesh("the mesh has no triangles".into()));
+    }
+    let bvh = Bvh::new(mesh);
+    let caster = ConeCaster::new(mesh, &bvh, params);
+    // faces in BVH leaf order: neighbouring rays traverse the same nodes (cache reuse)
+    let order = bvh.leaf_order();
+    let in_order: Vec<Option<f64>> = order
+        .par_iter()
+        .map_init(Scratch::default, |scratch, &f| {
+            let f = f as usize;
+            let [a, b, c] = mesh.triangles[f].map(|i| mesh.vertices[i as usize]);
+            let n = cross(sub(b, a), sub(c, a));
+            let l = norm(n);
+            if !(l > 0.0 && l.is_finite()) {
+                return None;
+            }
+            let p = scale(add(add(a, b), c), 1.0 / 3.0);
+            let f32_ = f as u32;
+            caster.cast(p, scale(n, -1.0 / l), scratch, |t| t == f32_)
+        })
+        .collect();
+    let vals = scatter(mesh.triangles.len(), order, in_order);
+    let (raw, missed) = fill(mesh, vals, mesh_io::topology::triangle_adjacency);
+    let normalized = normalize_log(&raw, params.alpha);
+    Ok(FaceSdf {
+        raw,
+        normalized,
+        missed,
+    })
+}
+
+/// `out[order[k]] = vals[k]`, `None` for the indices `order` does not name.
+pub(crate) fn scatter(n: usize, order: &[u32], vals: Vec<Option<f64>>) -> Vec<Option<f64>> {
+    let mut out = vec![None; n];
+    for (&i, v) in order.iter().zip(vals) {
+        if let Some(slot) = out.get_mut(i as usize) {
+            *slot = v;
+        }
+    }
+    out
+}
+
+/// Splits per-element results into values and flags and fills the missed ones over the
+/// adjacency `adj(mesh)` (CSR `(offsets, neighbors)`).
+pub(crate) fn fill(
+    mesh: &Mesh,
+    vals: Vec<Option<f64>>,
+    adj: impl Fn(&Mesh) -> (Vec<usize>, Vec<u32>),
+) -> (Vec<f64>, Vec<bool>) {
+    let missed: Vec<bool> = vals.iter().map(|v| v.is_none()).collect();
+    let mut raw: Vec<f64> = vals.iter().map(|v| v.unwrap_or(0.0)).collect();
+    if missed.iter().any(|m| *m) {
+        let valid: Vec<bool> = missed.iter().map(|m| !m).collect();
+        let (off, nb) = adj(mesh);
+        fill_missed(&mut raw, &valid, &off, &nb);
+    }
+    (raw, missed)
+}
+
+/// Per-thread buffers of a [`ConeCaster`].
+#[derive(Default)]
+pub(crate) struct Scratch {
+    dirs: Vec<[f64; 3]>,
+    lens: Vec<f64>,
+}
+
+/// Casts the cone of one surface point and reduces it to one SDF value.
+pub(crate) struct ConeCaster<'a> {
+    mesh: &'a Mesh,
+    bvh: &'a Bvh,
+    samples: Vec<[f64; 2]>,
+    cone_rad: f64,
+    tmax: f64,
+    mads: f64,
+}
+
+impl<'a> ConeCaster<'a> {
+    pub(crate) fn new(mesh: &'a Mesh, bvh: &'a Bvh, params: &SdfParams) -> Self {
+        let tmax = bvh
+            .bounds()
+            .map(|(lo, hi)| norm(sub(hi, lo)))
+            .unwrap_or(0.0);
+        ConeCaster {
+            mesh,
+            bvh,
+            samples: vogel_disk(params.rays),
+            cone_rad: params.cone_angle_deg.to_radians(),
+            tmax,
+            mads: params.outlier_mads,
+        }
+    }
+
+    /// Robust mean length of the counted rays from `origin` around the unit `axis`
+    /// (pointing into the object); triangles with `skip(tri)` are transparent. `None`
+    /// when no ray counts.
+    pub(crate) fn cast(
+        &self,
+        origin: [f64; 3],
+        axis: [f64; 3],
+        s: &mut Scratch,
+        skip: impl Fn(u32) -> bool,
+    ) -> Option<f64> {
+        cone_directions_into(axis, self.cone_rad, &self.samples, &mut s.dirs);
+        s.lens.clear();
+        for &d in &s.dirs {
+            if let Some(h) = self.bvh.intersect_skip(origin, d, self.tmax, &skip) {
+                let hn = mesh_io::geometry::triangle_cross(self.mesh, h.tri as usize);
+                if dot(d, hn) > 0.0 {
+                    s.lens.push(h.t);
+                }
+            }
+        }
+        robust_mean(&mut s.lens, self.mads)
+    }
+}

@@ -1,0 +1,91 @@
+//! Per-vertex shape diameter function, by rays cast from the vertices themselves.
+//!
+//! For vertex `v` with area-weighted unit normal `n_v` ([`mesh_io::vertex_normals`]) the
+//! cone of [`crate::cone::cone_directions`] around `-n_v` is cast from the vertex position,
+//! the triangles incident to `v` being transparent (the rays start on them); hits count
+//! and are reduced exactly as in [`crate::face_sdf()`]. Vertices without a non-degenerate
+//! incident triangle, or with a zero normal, cast no rays.
+//!
+//! Per-vertex rays (rather than an average of the incident faces' values) sample the
+//! diameter at the vertex itself; on a sphere of radius `r` both give about `2r`.
+
+use crate::face_sdf::{fill, scatter, ConeCaster, Scratch};
+use crate::{normalize_log, Bvh, Error, SdfParams};
+use mesh_io::Mesh;
+use rayon::prelude::*;
+
+/// Per-vertex SDF. All vectors have one entry per vertex of the mesh, in mesh order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VertexSdf {
+    /// SDF in mesh units. Vertices flagged in `missed` hold the value
+    /// [`crate::fill_missed::fill_missed`] gives them over the vertex graph (mean of
+    /// neighbouring vertices, propagated; else the mean over counted vertices; else 0).
+    /// Never NaN.
+    pub raw: Vec<f64>,
+    /// [`normalize_log()`] of `raw` with [`SdfParams::alpha`], in `[0, 1]`.
+    pub normalized: Vec<f64>,
+    /// `true` for a vertex none of whose rays counted.
+    pub missed: Vec<bool>,
+}
+
+impl VertexSdf {
+    /// Number of vertices flagged in `missed`.
+    pub fn n_missed(&self) -> usize {
+        self.missed.iter().filter(|m| **m).count()
+    }
+}
+
+/// Per-vertex SDF of `mesh` (module docs), parallel over vertices (rayon).
+///
+/// # Errors
+/// [`Error::InvalidParam`] when `params` fails [`SdfParams::validate`];
+/// [`Error::InvalidMesh`] when the mesh breaks its invariants; [`Error::EmptyMesh`] when
+/// it has no triangle or no vertex.
+pub fn vertex_sdf(mesh: &Mesh, params: &SdfParams) -> Result<VertexSdf, Error> {
+    params.validate()?;
+    mesh.validate("sdf input")
+        .map_err(|e| Error::InvalidMesh(e.to_string()))?;
+    if mesh.triangles.is_empty() || mesh.vertices.is_empty() {
+        return Err(Error::EmptyMesh("the mesh has no triangles".into()));
+    }
+    let bvh = Bvh::new(mesh);
+    let caster = ConeCaster::new(mesh, &bvh, params);
+    let normals = mesh_io::vertex_normals(mesh);
+    // vertices in first-use order along the BVH leaf order (spatially coherent rays)
+    let mut seen = vec![false; mesh.vertices.len()];
+    let mut order: Vec<u32> = Vec::with_capacity(mesh.vertices.len());
+    for &t in bvh.leaf_order() {
+        for &v in &mesh.triangles[t as usize] {
+            if !std::mem::replace(&mut seen[v as usize], true) {
+                order.push(v);
+            }
+        }
+    }
+    let in_order: Vec<Option<f64>> = order
+        .par_iter()
+        .map_init(Scratch::default, |scratch, &v| {
+            let v = v as usize;
+            let n = normals[v];
+            if n == [0.0; 3] {
+                return None;
+            }
+            let vi = v as u32;
+            let tris = &mesh.triangles;
+            caster.cast(mesh.vertices[v], [-n[0], -n[1], -n[2]], scratch, |t| {
+                tris[t as usize].contains(&vi)
+            })
+        })
+        .collect();
+    // vertices of degenerate triangles only, or of none, cast no rays
+    let vals = scatter(mesh.vertices.len(), &order, in_order);
+    let (raw, missed) = fill(mesh, vals, |m| {
+        let g = mesh_io::VertexGraph::new(m);
+        (g.offsets, g.neighbors)
+    });
+    let normalized = normalize_log(&raw, params.alpha);
+    Ok(VertexSdf {
+        raw,
+        normalized,
+        missed,
+    })
+}
