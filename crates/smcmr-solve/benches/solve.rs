@@ -1,4 +1,5 @@
-//! The default step-1 scheme (IRLS, 3 outer x <= 100 CG) with d = 5 channels on the largest
+//! The default step-1 scheme (IRLS, 3 outer x <= 100 CG), the paper's PFB and the exact
+//! Cholesky scheme (tol 1e-4) with d = 5 channels on the largest
 //! benchmark mesh (317: 27,726 vertices), or on a level-6 icosphere (40,962 vertices) when
 //! the benchmark is absent. The field is the coordinate stand-in of `examples/schemes.rs`.
 
@@ -113,6 +114,13 @@ fn bench(c: &mut Criterion) {
     };
     g.bench_function("pfb_paper", |b| {
         b.iter(|| solve(&graph, &f, &pfb, None).map(|s| s.log[0].residual))
+    });
+    let exact = SolveParams {
+        scheme: Scheme::Exact,
+        ..SolveParams::default()
+    };
+    g.bench_function("exact_tol1e-4", |b| {
+        b.iter(|| solve(&graph, &f, &exact, None).map(|s| s.log[0].residual))
     });
     g.finish();
 }
