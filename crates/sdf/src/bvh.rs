@@ -75,8 +75,8 @@ const LEAF: u32 = 1 << 31;
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 struct Node4 {
-    lo: [[f32; 4]; 3],
-    hi: [[f32; 4]; 3],
+    /// rows 0..3: `lo` x, y, z of the four slots; rows 3..6: `hi` x, y, z
+    bounds: [[f32; 4]; 6],
     child: [u32; 4],
     count: [u32; 4],
 }
@@ -85,15 +85,14 @@ const EMPTY: u32 = u32::MAX;
 
 impl Node4 {
     const EMPTY: Node4 = Node4 {
-        lo: [[f32::NAN; 4]; 3],
-        hi: [[f32::NAN; 4]; 3],
+        bounds: [[f32::NAN; 4]; 6],
         child: [0; 4],
         count: [EMPTY; 4],
     };
     fn set(&mut self, slot: usize, b: &Node, child: u32, count: u32) {
         for k in 0..3 {
-            self.lo[k][slot] = b.lo[k];
-            self.hi[k][slot] = b.hi[k];
+            self.bounds[k][slot] = b.lo[k];
+            self.bounds[k + 3][slot] = b.hi[k];
         }
         self.child[slot] = child;
         self.count[slot] = count;
@@ -132,16 +131,25 @@ impl Aabb {
         lo: [f32::INFINITY; 3],
         hi: [f32::NEG_INFINITY; 3],
     };
+    // plain comparisons (coordinates are finite): cheaper than NaN-aware `f32::min`
     fn grow_point(&mut self, p: [f32; 3]) {
         for k in 0..3 {
-            self.lo[k] = self.lo[k].min(p[k]);
-            self.hi[k] = self.hi[k].max(p[k]);
+            self.lo[k] = if p[k] < self.lo[k] { p[k] } else { self.lo[k] };
+            self.hi[k] = if p[k] > self.hi[k] { p[k] } else { self.hi[k] };
         }
     }
     fn grow(&mut self, b: &Aabb) {
         for k in 0..3 {
-            self.lo[k] = self.lo[k].min(b.lo[k]);
-            self.hi[k] = self.hi[k].max(b.hi[k]);
+            self.lo[k] = if b.lo[k] < self.lo[k] {
+                b.lo[k]
+            } else {
+                self.lo[k]
+            };
+            self.hi[k] = if b.hi[k] > self.hi[k] {
+                b.hi[k]
+            } else {
+                self.hi[k]
+            };
         }
     }
     fn half_area(&self) -> f32 {
@@ -429,12 +437,20 @@ impl Bvh {
                 }
             } else {
                 let node = &self.nodes[c as usize];
-                let d = ray.slab4(node, best);
-                // hit slots sorted by entry distance, farthest first
-                let mut hit = [(0u32, 0u32, 0.0f32); 4];
-                let mut nh = 0;
-                for s in 0..4 {
-                    if d[s] != f32::INFINITY {
+                let (d, mask) = ray.slab4(node, best);
+                if mask.count_ones() == 1 {
+                    let s = mask.trailing_zeros() as usize;
+                    (c, n) = (node.child[s], node.count[s]);
+                    continue;
+                }
+                if mask != 0 {
+                    // hit slots sorted by entry distance, farthest first
+                    let mut hit = [(0u32, 0u32, 0.0f32); 4];
+                    let mut nh = 0;
+                    let mut m = mask;
+                    while m != 0 {
+                        let s = m.trailing_zeros() as usize;
+                        m &= m - 1;
                         let mut j = nh;
                         while j > 0 && hit[j - 1].2 < d[s] {
                             hit[j] = hit[j - 1];
@@ -443,8 +459,6 @@ impl Bvh {
                         hit[j] = (node.child[s], node.count[s], d[s]);
                         nh += 1;
                     }
-                }
-                if nh > 0 {
                     // defer all but the nearest, descend into the nearest
                     for &h in &hit[..nh - 1] {
                         if sp < STACK {
@@ -507,9 +521,9 @@ impl Bvh {
             }
         } else {
             let node = &self.nodes[c as usize];
-            let d = ray.slab4(node, b);
+            let (d, mask) = ray.slab4(node, b);
             for s in 0..4 {
-                if d[s] <= b {
+                if mask & (1 << s) != 0 && d[s] <= b {
                     if let Some(h) = self.sub_query(node.child[s], node.count[s], ray, b, skip) {
                         b = h.0;
                         out = Some(h);
@@ -528,56 +542,55 @@ struct Ray {
     inv: [f32; 3],
     /// `o * inv`, so that slab distances are `lo * inv - o_inv`
     o_inv: [f32; 3],
+    /// row of [`Node4::bounds`] holding the entry (near) plane per axis: `lo` (k) for a
+    /// non-negative `inv[k]`, else `hi` (k + 3); the exit row is the other one
+    near: [usize; 3],
 }
 
 impl Ray {
     fn new(o: [f32; 3], d: [f32; 3]) -> Ray {
         let inv = [safe_inv(d[0]), safe_inv(d[1]), safe_inv(d[2])];
+        let near = [0, 1, 2].map(|k| if inv[k] >= 0.0 { k } else { k + 3 });
         Ray {
             o,
             d,
             inv,
             o_inv: [o[0] * inv[0], o[1] * inv[1], o[2] * inv[2]],
+            near,
         }
     }
 
-    /// Entry parameters of the ray into the four child boxes of `n` (`+inf` for a box it
-    /// misses within `[0, tmax]` and for unused slots, whose coordinates are NaN).
+    /// Entry parameters of the ray into the four child boxes of `n` and the mask of the
+    /// boxes it meets within `[0, tmax]` (bit `s` for slot `s`); unused slots, whose
+    /// coordinates are NaN, are never in the mask.
     ///
-    /// `t0 = max(t0, a)` / `t1 = min(t1, b)` are written as `if t0 > a { t0 } else { a }`,
-    /// the semantics of SSE `maxps` / `minps`: a NaN `a` replaces `t0`, so an all-NaN slot
-    /// ends with a NaN `t0` and fails `t0 <= t1`.
+    /// `t0 = max(t0, a)` / `t1 = min(t1, b)` follow SSE `maxps` / `minps` (the second
+    /// operand when either is NaN), so an all-NaN slot ends with a NaN `t0` and fails
+    /// `t0 <= t1`.
     #[inline(always)]
-    fn slab4(&self, n: &Node4, tmax: f32) -> [f32; 4] {
+    fn slab4(&self, n: &Node4, tmax: f32) -> ([f32; 4], u32) {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::x86_64::*;
-            // SAFETY: SSE is part of the x86_64 baseline; the loads read the 16-byte
-            // aligned `[f32; 4]` rows of a `Node4` (align 64, rows at multiples of 16).
+            // SAFETY: SSE is part of the x86_64 baseline; the loads read 16-byte aligned
+            // `[f32; 4]` rows of a `Node4` (align 64, rows at multiples of 16 bytes).
             unsafe {
                 let mut t0 = _mm_setzero_ps();
                 let mut t1 = _mm_set1_ps(tmax);
                 for k in 0..3 {
-                    let (near, far) = if self.inv[k] >= 0.0 {
-                        (&n.lo[k], &n.hi[k])
-                    } else {
-                        (&n.hi[k], &n.lo[k])
-                    };
+                    let nr = self.near[k];
+                    let fr = if nr < 3 { nr + 3 } else { nr - 3 };
                     let inv = _mm_set1_ps(self.inv[k]);
                     let oi = _mm_set1_ps(self.o_inv[k]);
-                    let a = _mm_sub_ps(_mm_mul_ps(_mm_load_ps(near.as_ptr()), inv), oi);
-                    let b = _mm_sub_ps(_mm_mul_ps(_mm_load_ps(far.as_ptr()), inv), oi);
+                    let a = _mm_sub_ps(_mm_mul_ps(_mm_load_ps(n.bounds[nr].as_ptr()), inv), oi);
+                    let b = _mm_sub_ps(_mm_mul_ps(_mm_load_ps(n.bounds[fr].as_ptr()), inv), oi);
                     t0 = _mm_max_ps(t0, a);
                     t1 = _mm_min_ps(t1, b);
                 }
-                let hit = _mm_cmple_ps(t0, t1);
-                let r = _mm_or_ps(
-                    _mm_and_ps(hit, t0),
-                    _mm_andnot_ps(hit, _mm_set1_ps(f32::INFINITY)),
-                );
+                let mask = _mm_movemask_ps(_mm_cmple_ps(t0, t1)) as u32;
                 let mut out = [0.0f32; 4];
-                _mm_storeu_ps(out.as_mut_ptr(), r);
-                out
+                _mm_storeu_ps(out.as_mut_ptr(), t0);
+                (out, mask)
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
@@ -585,25 +598,22 @@ impl Ray {
             let mut t0 = [0.0f32; 4];
             let mut t1 = [tmax; 4];
             for k in 0..3 {
-                let (near, far) = if self.inv[k] >= 0.0 {
-                    (&n.lo[k], &n.hi[k])
-                } else {
-                    (&n.hi[k], &n.lo[k])
-                };
+                let nr = self.near[k];
+                let fr = if nr < 3 { nr + 3 } else { nr - 3 };
                 for s in 0..4 {
-                    let a = near[s] * self.inv[k] - self.o_inv[k];
-                    let b = far[s] * self.inv[k] - self.o_inv[k];
+                    let a = n.bounds[nr][s] * self.inv[k] - self.o_inv[k];
+                    let b = n.bounds[fr][s] * self.inv[k] - self.o_inv[k];
                     t0[s] = if t0[s] > a { t0[s] } else { a };
                     t1[s] = if t1[s] < b { t1[s] } else { b };
                 }
             }
-            let mut out = [f32::INFINITY; 4];
+            let mut mask = 0;
             for s in 0..4 {
                 if t0[s] <= t1[s] {
-                    out[s] = t0[s];
+                    mask |= 1 << s;
                 }
             }
-            out
+            (t0, mask)
         }
     }
 
