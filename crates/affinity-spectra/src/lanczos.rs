@@ -32,7 +32,7 @@ use faer::linalg::matmul::matmul;
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
-    SymmetricOrdering,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
@@ -348,15 +348,156 @@ struct Factor {
     symbolic: SymbolicCholesky<u32>,
     values: Vec<f64>,
     buf: MemBuffer,
+    /// Supernodal layout copied out of `symbolic` for [`Factor::solve`]'s own kernel,
+    /// `None` when faer chose the simplicial factorisation.
+    supernodes: Option<Supernodes>,
+}
+
+/// Supernode `s` covers factor columns `begin[s]..begin[s+1]`, its off-diagonal row
+/// pattern is `rows[row_ptr[s]..row_ptr[s+1]]` and its values are the column-major dense
+/// block `values[val_ptr[s]..val_ptr[s+1]]` of `width + pattern` rows (diagonal block
+/// first, lower triangle used), as faer stores them.
+struct Supernodes {
+    begin: Vec<usize>,
+    row_ptr: Vec<usize>,
+    val_ptr: Vec<usize>,
+    rows: Vec<usize>,
+    /// `fwd[i]`: original index of permuted row `i`.
+    fwd: Vec<usize>,
+    /// Row-major `n x b` work block (the right-hand sides interleaved).
+    x: Vec<f64>,
+}
+
+impl Supernodes {
+    fn new(symbolic: &SymbolicCholesky<u32>, b: usize) -> Option<Self> {
+        let SymbolicCholeskyRaw::Supernodal(sn) = symbolic.raw() else {
+            return None;
+        };
+        let ns = sn.n_supernodes();
+        let n = symbolic.nrows();
+        if ns == 0 {
+            return None;
+        }
+        let mut begin: Vec<usize> = sn.supernode_begin()[..ns]
+            .iter()
+            .map(|&x| x as usize)
+            .collect();
+        begin.push(sn.supernode_end()[ns - 1] as usize);
+        let row_ptr: Vec<usize> = sn.col_ptr_for_row_idx()[..=ns]
+            .iter()
+            .map(|&x| x as usize)
+            .collect();
+        let val_ptr: Vec<usize> = sn.col_ptr_for_val()[..=ns]
+            .iter()
+            .map(|&x| x as usize)
+            .collect();
+        let rows: Vec<usize> = sn.row_idx().iter().map(|&x| x as usize).collect();
+        let fwd: Vec<usize> = match symbolic.perm() {
+            Some(p) => p.arrays().0.iter().map(|&x| x as usize).collect(),
+            None => (0..n).collect(),
+        };
+        Some(Supernodes {
+            begin,
+            row_ptr,
+            val_ptr,
+            rows,
+            fwd,
+            x: vec![0.0; n * b],
+        })
+    }
+
+    /// Solves `G G^T y = x` in place for the `B` interleaved right-hand sides in
+    /// `self.x` (row-major): a column-oriented forward sweep over the supernodes, then
+    /// the transposed sweep backwards, one pass over the factor each, with the `B`
+    /// right-hand sides updated together.
+    fn sweep<const B: usize>(&mut self, values: &[f64]) {
+        let x = &mut self.x;
+        let ns = self.begin.len() - 1;
+        for s in 0..ns {
+            let (c0, w) = (self.begin[s], self.begin[s + 1] - self.begin[s]);
+            let pat = &self.rows[self.row_ptr[s]..self.row_ptr[s + 1]];
+            let ld = w + pat.len();
+            let blk = &values[self.val_ptr[s]..self.val_ptr[s + 1]];
+            for jj in 0..w {
+                let col = &blk[jj * ld..(jj + 1) * ld];
+                let d = 1.0 / col[jj];
+                let mut xj = [0.0; B];
+                xj.copy_from_slice(&x[(c0 + jj) * B..(c0 + jj + 1) * B]);
+                xj.iter_mut().for_each(|v| *v *= d);
+                x[(c0 + jj) * B..(c0 + jj + 1) * B].copy_from_slice(&xj);
+                for ii in jj + 1..w {
+                    let l = col[ii];
+                    let t = &mut x[(c0 + ii) * B..(c0 + ii + 1) * B];
+                    for r in 0..B {
+                        t[r] -= l * xj[r];
+                    }
+                }
+                for (&i, &l) in pat.iter().zip(&col[w..]) {
+                    let t = &mut x[i * B..(i + 1) * B];
+                    for r in 0..B {
+                        t[r] -= l * xj[r];
+                    }
+                }
+            }
+        }
+        for s in (0..ns).rev() {
+            let (c0, w) = (self.begin[s], self.begin[s + 1] - self.begin[s]);
+            let pat = &self.rows[self.row_ptr[s]..self.row_ptr[s + 1]];
+            let ld = w + pat.len();
+            let blk = &values[self.val_ptr[s]..self.val_ptr[s + 1]];
+            for jj in (0..w).rev() {
+                let col = &blk[jj * ld..(jj + 1) * ld];
+                let mut acc = [0.0; B];
+                acc.copy_from_slice(&x[(c0 + jj) * B..(c0 + jj + 1) * B]);
+                for (&i, &l) in pat.iter().zip(&col[w..]) {
+                    let t = &x[i * B..(i + 1) * B];
+                    for r in 0..B {
+                        acc[r] -= l * t[r];
+                    }
+                }
+                for ii in jj + 1..w {
+                    let l = col[ii];
+                    let t = &x[(c0 + ii) * B..(c0 + ii + 1) * B];
+                    for r in 0..B {
+                        acc[r] -= l * t[r];
+                    }
+                }
+                let d = 1.0 / col[jj];
+                acc.iter_mut().for_each(|v| *v *= d);
+                x[(c0 + jj) * B..(c0 + jj + 1) * B].copy_from_slice(&acc);
+            }
+        }
+    }
+
+    /// `rhs <- (L + sI)^{-1} rhs` for the `B` columns of the column-major `rhs`.
+    fn solve<const B: usize>(&mut self, values: &[f64], rhs: &mut [f64]) {
+        let n = self.fwd.len();
+        for (i, &f) in self.fwd.iter().enumerate() {
+            for r in 0..B {
+                self.x[i * B + r] = rhs[r * n + f];
+            }
+        }
+        self.sweep::<B>(values);
+        for (i, &f) in self.fwd.iter().enumerate() {
+            for r in 0..B {
+                rhs[r * n + f] = self.x[i * B + r];
+            }
+        }
+    }
 }
 
 impl Factor {
-    fn new(a: &SparseColMat<u32, f64>, b: usize, par: Par) -> Result<Self, Error> {
+    fn new(
+        a: &SparseColMat<u32, f64>,
+        b: usize,
+        threshold: SupernodalThreshold,
+        par: Par,
+    ) -> Result<Self, Error> {
         let oom = |_| Error::numerical("out of memory in the Cholesky factorisation");
         // faer picks simplicial or supernodal by its flop-ratio heuristic; forcing either
         // changed the time on mesh 317 by less than the measurement noise
         let params = CholeskySymbolicParams {
-            supernodal_flop_ratio_threshold: SupernodalThreshold::AUTO,
+            supernodal_flop_ratio_threshold: threshold,
             ..Default::default()
         };
         let symbolic =
@@ -380,15 +521,40 @@ impl Factor {
             .map_err(|e| Error::numerical(format!("Cholesky factorisation: {e:?}")))?;
         let buf =
             MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(b, par)).map_err(oom)?;
+        let supernodes = if (2..=8).contains(&b) {
+            Supernodes::new(&symbolic, b)
+        } else {
+            None
+        };
         Ok(Factor {
             symbolic,
             values,
             buf,
+            supernodes,
         })
     }
 
-    /// `rhs <- (L + sI)^{-1} rhs`.
-    fn solve(&mut self, rhs: MatMut<'_, f64>, par: Par) {
+    /// `rhs <- (L + sI)^{-1} rhs` for the column-major `n x b` block `rhs`. A supernodal
+    /// factor with `2 <= b <= 8` uses [`Supernodes`]' interleaved kernel, otherwise faer's
+    /// solve. Measured on mesh 317 (one thread, shared machine): 4 right-hand sides in
+    /// 4.5-7.5 ms with the interleaved kernel against 7-11 ms with faer's solve; for one
+    /// right-hand side faer's solve is as fast or faster.
+    fn solve(&mut self, rhs: &mut [f64], b: usize, par: Par) {
+        if let Some(sn) = &mut self.supernodes {
+            let v = &self.values;
+            match b {
+                2 => return sn.solve::<2>(v, rhs),
+                3 => return sn.solve::<3>(v, rhs),
+                4 => return sn.solve::<4>(v, rhs),
+                5 => return sn.solve::<5>(v, rhs),
+                6 => return sn.solve::<6>(v, rhs),
+                7 => return sn.solve::<7>(v, rhs),
+                8 => return sn.solve::<8>(v, rhs),
+                _ => {}
+            }
+        }
+        let n = self.symbolic.nrows();
+        let rhs = MatMut::from_column_major_slice_mut(rhs, n, b);
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
             Conj::No,
             rhs,
@@ -417,7 +583,7 @@ fn block_lanczos(
     let mut shift = opts.shift * norm;
     let mut llt = None;
     for _ in 0..3 {
-        match Factor::new(&shifted_lower(l, shift)?, b, par) {
+        match Factor::new(&shifted_lower(l, shift)?, b, SupernodalThreshold::AUTO, par) {
             Ok(f) => {
                 llt = Some(f);
                 break;
@@ -457,7 +623,7 @@ fn block_lanczos(
         while k + 2 * b <= cap {
             let j = k + b; // columns in the basis
             w.copy_from_slice(&v[k * n..j * n]);
-            llt.solve(MatMut::from_column_major_slice_mut(&mut w, n, b), par);
+            llt.solve(&mut w, b, par);
             n_solves += b;
             for c in 0..b {
                 consts.project(&mut w[c * n..(c + 1) * n]);
@@ -682,5 +848,69 @@ fn finish(l: &SymCsr, vecs: Vec<Vec<f64>>, norm: f64, out: &mut Eigenpairs) {
         out.values.push(lambda);
         out.vectors.push(scaled);
         out.unit_vectors.push(x);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 8-neighbour grid Laplacian (enough fill for faer's supernodal factorisation).
+    fn grid8(m: usize) -> SymCsr {
+        let n = m * m;
+        let (mut offsets, mut cols, mut vals) = (vec![0], Vec::new(), Vec::new());
+        for j in 0..m as i64 {
+            for i in 0..m as i64 {
+                let mut row = Vec::new();
+                for dj in -1..=1i64 {
+                    for di in -1..=1i64 {
+                        let (a, b) = (i + di, j + dj);
+                        if (di, dj) != (0, 0) && a >= 0 && b >= 0 && a < m as i64 && b < m as i64 {
+                            // symmetric in (a, b) <-> (i, j)
+                            let sym = 1.0 + 0.1 * ((a + i) * 7 % 5 + (b + j) * 3 % 5) as f64;
+                            row.push(((b * m as i64 + a) as u32, -sym));
+                        }
+                    }
+                }
+                let d: f64 = -row.iter().map(|e| e.1).sum::<f64>();
+                row.push(((j * m as i64 + i) as u32, d));
+                row.sort_by_key(|e| e.0);
+                for (c, v) in row {
+                    cols.push(c);
+                    vals.push(v);
+                }
+                offsets.push(cols.len());
+            }
+        }
+        SymCsr::new(n, offsets, cols, vals).unwrap()
+    }
+
+    #[test]
+    fn interleaved_supernodal_solve_matches_the_matrix() {
+        let l = grid8(40);
+        let n = l.n;
+        let s = 1e-3;
+        let a = shifted_lower(&l, s).unwrap();
+        for b in [1, 2, 3, 4, 5, 8, 9] {
+            let mut f =
+                Factor::new(&a, b, SupernodalThreshold::FORCE_SUPERNODAL, Par::Seq).unwrap();
+            assert_eq!(f.supernodes.is_some(), (2..=8).contains(&b));
+            let mut rng = SplitMix(b as u64);
+            let rhs: Vec<f64> = (0..n * b).map(|_| rng.next_f64()).collect();
+            let mut x = rhs.clone();
+            f.solve(&mut x, b, Par::Seq);
+            for c in 0..b {
+                let xc = &x[c * n..(c + 1) * n];
+                let ax = l.matvec_unchecked(xc);
+                let res = (0..n)
+                    .map(|i| (ax[i] + s * xc[i] - rhs[c * n + i]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(
+                    res < 1e-9 * norm2(&rhs[c * n..(c + 1) * n]),
+                    "b {b} column {c}: residual {res:e}"
+                );
+            }
+        }
     }
 }
