@@ -29,11 +29,12 @@ use mesh_io::Mesh;
 
 /// The benchmark scores of one comparison, or their mean over several (see [`evaluate`]).
 /// All dimensionless; `cd` is NaN (serialised as `null`) when undefined.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Scores {
     /// Rand index error `1 - RI` (face pairs, unweighted).
     pub ri_error: f64,
     /// Cut Discrepancy (pooled, / average radius); NaN if a segmentation has no cut.
+    #[serde(deserialize_with = "null_as_nan")]
     pub cd: f64,
     /// Hamming distance `(rm + rf) / 2`, area-weighted.
     pub hd: f64,
@@ -53,6 +54,12 @@ pub struct Scores {
     pub n_cmp: usize,
     /// Number of comparisons with a defined CD (those averaged into `cd`).
     pub n_cd: usize,
+}
+
+/// Reads a number, or `null` (how JSON writes NaN) as NaN.
+fn null_as_nan<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    let v: Option<f64> = serde::Deserialize::deserialize(d)?;
+    Ok(v.unwrap_or(f64::NAN))
 }
 
 /// Per-mesh data every comparison needs: triangle areas, edges, edge graph, average radius.

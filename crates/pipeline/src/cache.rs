@@ -69,10 +69,20 @@ impl Stats {
     }
 }
 
+/// Prefix of the error a dry cache returns for a missing entry (followed by the stage).
+pub const MISSING: &str = "not in cache: ";
+
 /// The cache: an optional directory plus counters.
 #[derive(Default, Debug)]
 pub struct Cache {
     dir: Option<PathBuf>,
+    /// A dry cache never computes: a missing entry is an error starting with [`MISSING`].
+    pub dry: bool,
+    /// Every key looked up (for `smcmr clean`).
+    pub touched: Mutex<std::collections::BTreeSet<String>>,
+    /// One lock per key being computed, so parallel work items needing the same stage
+    /// (e.g. two K values of one mesh) compute it once and the second reads the entry.
+    in_flight: Mutex<std::collections::HashMap<String, std::sync::Arc<Mutex<()>>>>,
     /// Execution counts.
     pub stats: Stats,
     /// Warnings about damaged entries (printed by the caller).
@@ -128,6 +138,38 @@ impl Cache {
         })
     }
 
+    /// Removes the entries of the cache directory whose key is not in `keep` (every entry
+    /// when `keep` is `None`), and stale temporary files; returns (removed, kept).
+    ///
+    /// # Errors
+    /// An unreadable directory.
+    pub fn clean(
+        &self,
+        keep: Option<&std::collections::BTreeSet<String>>,
+    ) -> Result<(usize, usize), String> {
+        let Some(dir) = &self.dir else {
+            return Ok((0, 0));
+        };
+        let (mut removed, mut kept) = (0, 0);
+        for e in std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))? {
+            let p = e.map_err(|e| e.to_string())?.path();
+            let name = p
+                .file_name()
+                .and_then(|n| n.to_str())
+                .unwrap_or_default()
+                .to_string();
+            let key = name.strip_suffix(".art");
+            let temp = name.starts_with('.') && name.contains(".tmp");
+            if temp || key.is_some_and(|k| keep.is_none_or(|s| !s.contains(k))) {
+                std::fs::remove_file(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+                removed += 1;
+            } else if key.is_some() {
+                kept += 1;
+            }
+        }
+        Ok((removed, kept))
+    }
+
     /// The cache directory, if any.
     pub fn dir(&self) -> Option<&Path> {
         self.dir.as_deref()
@@ -154,6 +196,18 @@ impl Cache {
         compute: impl FnOnce() -> Result<(Payload, serde_json::Value), String>,
     ) -> Result<Artifact, String> {
         let k = key.key();
+        if let Ok(mut t) = self.touched.lock() {
+            t.insert(k.clone());
+        }
+        let key_lock = self
+            .in_flight
+            .lock()
+            .map(|mut m| m.entry(k.clone()).or_default().clone())
+            .ok();
+        let _guard = match &key_lock {
+            Some(l) if self.dir.is_some() => l.lock().ok(),
+            _ => None,
+        };
         if let Some(p) = self.entry_path(&k) {
             if p.is_file() {
                 match Artifact::read(&p) {
@@ -169,6 +223,9 @@ impl Cache {
                     }
                 }
             }
+        }
+        if self.dry {
+            return Err(format!("{MISSING}{}", key.stage));
         }
         let (payload, meta) = compute()?;
         let art = Artifact::new(

@@ -5,6 +5,7 @@
 
 pub mod cache;
 pub mod embedded;
+pub mod manifest;
 pub mod params;
 pub mod psb;
 pub mod segment;

@@ -2,15 +2,9 @@
 //! segment count among its human segmentations), evaluate it against every human
 //! segmentation, and tabulate per mesh, per category and overall, with timings.
 
-use crate::cache::Cache;
-use crate::params::Params;
-use crate::segment::{self, Outputs};
-use crate::stages;
-use rayon::prelude::*;
+use crate::manifest::Row;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 
 /// One row of `meshes.tsv`.
 #[derive(Clone, Debug, Serialize)]
@@ -73,117 +67,8 @@ pub fn human_segs(dir: &Path, id: u32) -> Result<Vec<Vec<u32>>, String> {
         .collect()
 }
 
-/// The result for one benchmark mesh.
-#[derive(Clone, Debug, Serialize)]
-pub struct Row {
-    /// Mesh id.
-    pub id: u32,
-    /// Category.
-    pub category: String,
-    /// K used.
-    pub k: usize,
-    /// Segments in the result.
-    pub segments: usize,
-    /// Scores averaged over the human segmentations.
-    pub scores: evaluate::Scores,
-    /// Wall seconds for the segmentation.
-    pub seconds: f64,
-    /// Per-stage seconds.
-    pub timings: Vec<segment::Timing>,
-}
-
-/// Options of a benchmark run.
-pub struct RunOptions<'a> {
-    /// Benchmark folder.
-    pub psb: &'a Path,
-    /// Ids to run (in order).
-    pub ids: Vec<u32>,
-    /// Fixed K for every mesh instead of k_mode.
-    pub fixed_k: Option<usize>,
-    /// Where per-mesh outputs and tables go.
-    pub out: &'a Path,
-    /// Which per-mesh files to write.
-    pub outputs: Outputs,
-    /// Print progress to stderr.
-    pub progress: bool,
-}
-
-/// Runs the protocol. Meshes run in parallel on the current rayon pool; a failing mesh is
-/// reported and the others complete.
-///
-/// # Errors
-/// Only for a missing index; per-mesh failures are returned in the second element.
-pub fn run(
-    opts: &RunOptions,
-    params: &Params,
-    cache: &Cache,
-) -> Result<(Vec<Row>, Vec<String>), String> {
-    let index = read_index(opts.psb)?;
-    let entries: Vec<Entry> = opts
-        .ids
-        .iter()
-        .filter_map(|id| index.iter().find(|e| e.id == *id).cloned())
-        .collect();
-    let total = entries.len();
-    let done = AtomicUsize::new(0);
-    let start = Instant::now();
-    let results: Vec<Result<Row, String>> = entries
-        .par_iter()
-        .map(|e| {
-            let r = run_one(opts, e, params, cache);
-            let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-            if opts.progress {
-                let el = start.elapsed().as_secs_f64();
-                let eta = el / n as f64 * (total - n) as f64;
-                let what = match &r {
-                    Ok(row) => format!(
-                        "mesh {} 1-RI {:.3} segs {}/{}",
-                        row.id, row.scores.ri_error, row.segments, row.k
-                    ),
-                    Err(err) => format!("FAILED {err}"),
-                };
-                eprintln!("[{n}/{total}] {el:.0}s elapsed, ETA {eta:.0}s: {what}");
-            }
-            r
-        })
-        .collect();
-    let mut rows = Vec::new();
-    let mut failures = Vec::new();
-    for r in results {
-        match r {
-            Ok(row) => rows.push(row),
-            Err(e) => failures.push(e),
-        }
-    }
-    rows.sort_by_key(|r| r.id);
-    Ok((rows, failures))
-}
-
-fn run_one(opts: &RunOptions, e: &Entry, params: &Params, cache: &Cache) -> Result<Row, String> {
-    let t = Instant::now();
-    let input = stages::load_mesh(&opts.psb.join("off").join(format!("{}.off", e.id)))?;
-    let k = opts.fixed_k.unwrap_or(e.k_mode);
-    let s = segment::segment(input, params, Some(k), cache)?;
-    let seconds = t.elapsed().as_secs_f64();
-    let humans = human_segs(opts.psb, e.id)?;
-    let scores = evaluate::evaluate(&s.input.mesh, &s.face_labels, &humans)
-        .map_err(|err| format!("mesh {}: evaluate: {err}", e.id))?;
-    segment::write_outputs(
-        &opts.out.join("meshes"),
-        &s,
-        params,
-        opts.outputs,
-        serde_json::json!({ "scores": scores }),
-    )?;
-    Ok(Row {
-        id: e.id,
-        category: e.category.clone(),
-        k,
-        segments: evaluate::segment_count(&s.face_labels),
-        scores,
-        seconds,
-        timings: s.timings,
-    })
+fn fmt_opt(s: Option<&evaluate::Scores>) -> String {
+    s.map_or_else(|| "-\t-\t-\t-\t-\t-\t-".to_string(), fmt_scores)
 }
 
 fn fmt_scores(s: &evaluate::Scores) -> String {
@@ -193,8 +78,9 @@ fn fmt_scores(s: &evaluate::Scores) -> String {
     )
 }
 
-/// Writes `per_mesh.tsv`, `per_category.tsv`, `overall.tsv` and `report.md` into `out`;
-/// returns the overall line.
+/// Writes `per_mesh.tsv`, `per_category.tsv`, `overall.tsv`, `timings.tsv` and `report.md`
+/// into `out`; returns the overall line. Rows without scores (meshes with no human
+/// segmentations) count in segments and timings but not in the score means.
 ///
 /// # Errors
 /// A file that cannot be written.
@@ -209,7 +95,7 @@ pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String, Str
             r.category,
             r.k,
             r.segments,
-            fmt_scores(&r.scores),
+            fmt_opt(r.scores.as_ref()),
             r.seconds
         ));
     }
@@ -219,25 +105,27 @@ pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String, Str
     let mut md = format!("# {label}\n\n| category | meshes | segments | 1-RI | HD | Rm | Rf | GCE | LCE | CD |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &cats {
         let sel: Vec<&Row> = rows.iter().filter(|r| &r.category == c).collect();
-        let s = evaluate::mean_scores(&sel.iter().map(|r| r.scores.clone()).collect::<Vec<_>>());
+        let sc: Vec<evaluate::Scores> = sel.iter().filter_map(|r| r.scores.clone()).collect();
+        let s = (!sc.is_empty()).then(|| evaluate::mean_scores(&sc));
         let segs = sel.iter().map(|r| r.segments as f64).sum::<f64>() / sel.len() as f64;
         pc.push_str(&format!(
             "{c}\t{}\t{segs:.2}\t{}\n",
             sel.len(),
-            fmt_scores(&s)
+            fmt_opt(s.as_ref())
         ));
         md.push_str(&format!(
             "| {c} | {} | {segs:.2} | {} |\n",
             sel.len(),
-            fmt_scores(&s).replace('\t', " | ")
+            fmt_opt(s.as_ref()).replace('\t', " | ")
         ));
     }
-    let all = evaluate::mean_scores(&rows.iter().map(|r| r.scores.clone()).collect::<Vec<_>>());
+    let sc: Vec<evaluate::Scores> = rows.iter().filter_map(|r| r.scores.clone()).collect();
+    let all = (!sc.is_empty()).then(|| evaluate::mean_scores(&sc));
     let segs = rows.iter().map(|r| r.segments as f64).sum::<f64>() / rows.len().max(1) as f64;
     let kmean = rows.iter().map(|r| r.k as f64).sum::<f64>() / rows.len().max(1) as f64;
     let secs: f64 = rows.iter().map(|r| r.seconds).sum();
-    let ov = format!("meshes\tmean_k\tsegments\t{head}\tseconds_summed\n{}\t{kmean:.2}\t{segs:.2}\t{}\t{secs:.1}\n", rows.len(), fmt_scores(&all));
-    md.push_str(&format!("| **all** | {} | {segs:.2} | {} |\n\nMean K {kmean:.2}; segmentation seconds summed over meshes {secs:.1}.\n", rows.len(), fmt_scores(&all).replace('\t', " | ")));
+    let ov = format!("meshes\tmean_k\tsegments\t{head}\tseconds_summed\n{}\t{kmean:.2}\t{segs:.2}\t{}\t{secs:.1}\n", rows.len(), fmt_opt(all.as_ref()));
+    md.push_str(&format!("| **all** | {} | {segs:.2} | {} |\n\nMean K {kmean:.2}; segmentation seconds summed over meshes {secs:.1}.\n", rows.len(), fmt_opt(all.as_ref()).replace('\t', " | ")));
     // per-stage sums
     let mut stage_sums: Vec<(String, f64)> = Vec::new();
     for r in rows {
@@ -261,5 +149,17 @@ pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String, Str
     ] {
         mesh_io::write_atomic(&out.join(f), c.as_bytes()).map_err(|e| e.to_string())?;
     }
-    Ok(format!("{label}: {} meshes, mean K {kmean:.2}, segments {segs:.2}, 1-RI {:.4}, HD {:.4} (Rm {:.4}, Rf {:.4}), GCE {:.4}, LCE {:.4}, CD {:.4}", rows.len(), all.ri_error, all.hd, all.rm, all.rf, all.gce, all.lce, all.cd))
+    let scores = all.map_or_else(
+        || "no human segmentations to score against".to_string(),
+        |a| {
+            format!(
+                "1-RI {:.4}, HD {:.4} (Rm {:.4}, Rf {:.4}), GCE {:.4}, LCE {:.4}, CD {:.4}",
+                a.ri_error, a.hd, a.rm, a.rf, a.gce, a.lce, a.cd
+            )
+        },
+    );
+    Ok(format!(
+        "{label}: {} meshes, mean K {kmean:.2}, segments {segs:.2}, {scores}",
+        rows.len()
+    ))
 }

@@ -10,7 +10,7 @@ use std::path::Path;
 use std::time::Instant;
 
 /// Wall time of one stage and whether the cache answered it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct Timing {
     /// Stage name.
     pub stage: String,

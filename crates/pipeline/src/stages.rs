@@ -280,7 +280,7 @@ pub fn labels(
     let params = json!({ "cleanup": p.cleanup, "min_area": p.min_area, "k": k });
     let key = StageKey {
         stage: "labels",
-        version: 1,
+        version: 2,
         params,
         inputs: vec![
             m.digest.clone(),
@@ -295,22 +295,23 @@ pub fn labels(
         };
         let centroids: Vec<Vec<f64>> = serde_json::from_value(cl.header.meta["centroids"].clone())
             .map_err(|e| format!("labels: centroids: {e}"))?;
-        let tri = cluster::triangle_labels(&m.mesh, &vl.labels, &ch, &centroids)
+        // per input face (polygons of the file), then the clean-up on those
+        let faces = cluster::face_labels(&m.mesh, &vl.labels, &ch, &centroids)
             .map_err(|e| format!("{}: {e}", m.name))?;
-        let tri = match p.cleanup {
-            Cleanup::None => tri,
-            Cleanup::Area => cluster::cleanup(&m.mesh, &tri, p.min_area, None)
+        let faces = match p.cleanup {
+            Cleanup::None => faces,
+            Cleanup::Area => cluster::cleanup(&m.mesh, &faces, p.min_area, None)
                 .map_err(|e| format!("{}: {e}", m.name))?,
-            Cleanup::K => cluster::cleanup(&m.mesh, &tri, p.min_area, Some(k))
+            Cleanup::K => cluster::cleanup(&m.mesh, &faces, p.min_area, Some(k))
                 .map_err(|e| format!("{}: {e}", m.name))?,
         };
-        let faces = m.mesh.per_input_face(&tri);
+        let segments = evaluate::segment_count(&faces);
         Ok((
             Payload::Labels(Labels {
                 domain: Domain::Face,
                 labels: faces,
             }),
-            json!({ "segments": evaluate::segment_count(&tri) }),
+            json!({ "segments": segments }),
         ))
     })
 }

@@ -6,7 +6,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use pipeline::params::{Cleanup, Feature, Method, Params, SchemeName};
 use pipeline::segment::{self, Outputs};
 use pipeline::stages::{self, MeshInput};
-use pipeline::Cache;
+use pipeline::{manifest, Cache};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -51,6 +51,41 @@ enum Cmd {
     Psb(PsbArgs),
     /// Write an artifact as a plain array: .npy, .csv, or .mtx for matrices.
     Export(ExportArgs),
+    /// Run an experiment manifest (TOML): meshes in parallel, cached stages, tables, report.
+    Run(RunArgs),
+    /// Show each target of a manifest as fresh, stale or missing, without running anything.
+    Status(StatusArgs),
+    /// Remove cache entries no given manifest references (or all with --all).
+    Clean(CleanArgs),
+    /// Merge the finished rows of a manifest's shards into tables and report.md.
+    Report(StatusArgs),
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// The manifest (TOML), e.g. pipelines/demo.toml.
+    manifest: PathBuf,
+    /// Run only shard I of N (0 <= I < N) of the work items, e.g. 0/4.
+    #[arg(long)]
+    shard: Option<String>,
+}
+
+#[derive(Args, Debug)]
+struct StatusArgs {
+    /// The manifest (TOML).
+    manifest: PathBuf,
+}
+
+#[derive(Args, Debug)]
+struct CleanArgs {
+    /// Manifests whose cache entries are kept (their cache folders are cleaned).
+    manifests: Vec<PathBuf>,
+    /// Cache folder to clean (default: the manifests' own).
+    #[arg(long)]
+    cache: Option<PathBuf>,
+    /// Remove every entry.
+    #[arg(long)]
+    all: bool,
 }
 
 #[derive(Args, Debug)]
@@ -473,6 +508,16 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Cmd::Evaluate(a) => evaluate_cmd(a),
         Cmd::Psb(a) => psb_cmd(a, &log),
         Cmd::Export(a) => export_cmd(a, &log),
+        Cmd::Run(a) => run_cmd(a, &log),
+        Cmd::Status(a) => status_cmd(a),
+        Cmd::Clean(a) => clean_cmd(a, &log),
+        Cmd::Report(a) => {
+            let plan = load_plan(&a.manifest)?;
+            for l in manifest::report(&plan)? {
+                println!("{l}");
+            }
+            Ok(())
+        }
     }
 }
 
@@ -660,6 +705,7 @@ fn segment_cmd(a: SegmentArgs, log: &Log) -> Result<(), String> {
                 t.elapsed().as_secs_f64(),
                 a.out.join(format!("{}.seg", s.input.name)).display()
             )),
+            Err(e) if total == 1 => return Err(e),
             Err(e) => {
                 failed += 1;
                 eprintln!("smcmr: error: {e}");
@@ -745,59 +791,139 @@ fn locate_psb(arg: Option<PathBuf>) -> Result<PathBuf, String> {
 fn psb_cmd(a: PsbArgs, log: &Log) -> Result<(), String> {
     let p = a.p.params()?;
     let dir = locate_psb(a.psb)?;
-    let index = pipeline::psb::read_index(&dir)?;
-    let mut ids: Vec<u32> = if a.ids.is_empty() {
-        index.iter().map(|e| e.id).collect()
-    } else {
-        a.ids.clone()
+    let m = manifest::Manifest {
+        name: format!("smcmr psb ({:?})", p.feature).to_lowercase(),
+        meshes: manifest::Meshes {
+            paths: vec![],
+            psb: Some(dir.display().to_string()),
+            ids: a.ids,
+            subset: a.subset,
+        },
+        k: a.fixed_k.map_or(
+            manifest::KSource::Named("k_mode".into()),
+            manifest::KSource::Fixed,
+        ),
+        params: p,
+        sweep: Default::default(),
+        output: manifest::Output {
+            dir: a.out.display().to_string(),
+            cache: a.cache.map(|c| c.display().to_string()).unwrap_or_default(),
+            all_outputs: a.all_outputs,
+        },
     };
-    for id in &ids {
-        if !index.iter().any(|e| e.id == *id) {
-            return Err(format!(
-                "mesh id {id} is not in {}",
-                dir.join("meshes.tsv").display()
-            ));
-        }
+    let plan = manifest::plan(m, Path::new("."))?;
+    execute(&plan, None, log)
+}
+
+fn load_plan(path: &Path) -> Result<manifest::Plan, String> {
+    let m = manifest::read(path)?;
+    let base = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    manifest::plan(m, base).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn execute(plan: &manifest::Plan, shard: Option<manifest::Shard>, log: &Log) -> Result<(), String> {
+    let cache = Cache::new(plan.cache.as_deref())?;
+    log.info(&format!(
+        "{} variant(s) x {} mesh(es){}; results in {}",
+        plan.variants.len(),
+        plan.meshes.len(),
+        shard.map_or(String::new(), |s| format!(
+            ", shard {}/{}",
+            s.index, s.count
+        )),
+        plan.out.display()
+    ));
+    let s = manifest::run(plan, shard, !log.quiet, &cache)?;
+    for l in &s.overall {
+        println!("{l}");
     }
-    if let Some(s) = &a.subset {
-        let (r, m) = s
-            .split_once('/')
-            .and_then(|(r, m)| Some((r.parse::<u32>().ok()?, m.parse::<u32>().ok()?)))
-            .filter(|(r, m)| *m > 0 && r < m)
-            .ok_or_else(|| format!("--subset must be R/M with 0 <= R < M, got '{s}'"))?;
-        ids.retain(|id| id % m == r);
+    println!("{} mesh runs in {:.1}s wall", s.rows, s.seconds);
+    for w in cache.warnings.lock().map(|w| w.clone()).unwrap_or_default() {
+        log.info(&format!("warning: {w}"));
     }
-    let cache = Cache::new(a.cache.as_deref())?;
-    let outputs = if a.all_outputs {
-        Outputs::default()
-    } else {
-        Outputs {
-            seg: true,
-            meshes: false,
-            png: false,
-            json: true,
-        }
-    };
-    let t = Instant::now();
-    let opts = pipeline::psb::RunOptions {
-        psb: &dir,
-        ids,
-        fixed_k: a.fixed_k,
-        out: &a.out,
-        outputs,
-        progress: !log.quiet,
-    };
-    let (rows, failures) = pipeline::psb::run(&opts, &p, &cache)?;
-    let wall = t.elapsed().as_secs_f64();
-    let label = format!("smcmr {:?} {}", p.feature, env!("CARGO_PKG_VERSION")).to_lowercase();
-    let line = pipeline::psb::write_tables(&a.out, &rows, &label)?;
-    println!("{line}; wall {wall:.1}s");
     log.v(&cache.stats.summary());
-    for f in &failures {
+    for f in &s.failures {
         eprintln!("smcmr: error: {f}");
     }
-    if !failures.is_empty() {
-        return Err(format!("{} meshes failed", failures.len()));
+    if !s.failures.is_empty() {
+        return Err(format!(
+            "{} of {} mesh runs failed",
+            s.failures.len(),
+            s.failures.len() + s.rows
+        ));
+    }
+    Ok(())
+}
+
+fn run_cmd(a: RunArgs, log: &Log) -> Result<(), String> {
+    let plan = load_plan(&a.manifest)?;
+    let shard = a.shard.as_deref().map(manifest::Shard::parse).transpose()?;
+    execute(&plan, shard, log)
+}
+
+fn status_cmd(a: StatusArgs) -> Result<(), String> {
+    let plan = load_plan(&a.manifest)?;
+    let mut dry = Cache::new(plan.cache.as_deref())?;
+    dry.dry = true;
+    let rows = manifest::status(&plan, &dry);
+    let (mut fresh, mut stale, mut missing) = (0, 0, 0);
+    for (v, m, f, stage) in &rows {
+        let what = match f {
+            manifest::Freshness::Fresh => {
+                fresh += 1;
+                "fresh".to_string()
+            }
+            manifest::Freshness::Stale => {
+                stale += 1;
+                format!("stale (from {})", stage.as_deref().unwrap_or("?"))
+            }
+            manifest::Freshness::Missing => {
+                missing += 1;
+                format!(
+                    "missing{}",
+                    stage
+                        .as_deref()
+                        .filter(|s| !s.contains(' '))
+                        .map_or(String::new(), |s| format!(" (from {s})"))
+                )
+            }
+        };
+        println!("{v}\t{m}\t{what}");
+    }
+    println!("{fresh} fresh, {stale} stale, {missing} missing");
+    Ok(())
+}
+
+fn clean_cmd(a: CleanArgs, log: &Log) -> Result<(), String> {
+    if a.manifests.is_empty() && !(a.all && a.cache.is_some()) {
+        return Err(
+            "clean needs manifests to keep (and/or --cache DIR), or --all --cache DIR".into(),
+        );
+    }
+    let mut keep = std::collections::BTreeSet::new();
+    let mut dirs: Vec<PathBuf> = a.cache.iter().cloned().collect();
+    for m in &a.manifests {
+        let plan = load_plan(m)?;
+        let mut dry = Cache::new(plan.cache.as_deref())?;
+        dry.dry = true;
+        manifest::status(&plan, &dry);
+        keep.extend(dry.touched.lock().map(|t| t.clone()).unwrap_or_default());
+        if a.cache.is_none() {
+            dirs.extend(plan.cache.clone());
+        }
+    }
+    dirs.sort();
+    dirs.dedup();
+    for d in dirs {
+        let c = Cache::new(Some(&d))?;
+        let (removed, kept) = c.clean(if a.all { None } else { Some(&keep) })?;
+        log.info(&format!(
+            "{}: removed {removed} entries, kept {kept}",
+            d.display()
+        ));
     }
     Ok(())
 }
@@ -871,9 +997,11 @@ fn export_cmd(a: ExportArgs, log: &Log) -> Result<(), String> {
                 "vertex-normalized" => fs
                     .iter()
                     .find(|f| f.domain == Domain::Vertex && !f.names[0].ends_with("_raw")),
-                other => return Err(format!(
+                other => {
+                    return Err(format!(
                     "--field must be raw, normalized, vertex or vertex-normalized, got '{other}'"
-                )),
+                ))
+                }
             }
             .ok_or_else(|| format!("{name}: has no '{want}' field"))?;
             dense(

@@ -1,0 +1,533 @@
+//! End-to-end tests of the `smcmr` binary: what a user sees on good and bad input, and
+//! which stages re-run when a parameter changes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_smcmr"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("smcmr-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).to_string()
+}
+
+/// Asserts a clean failure: non-zero exit, a one-line `smcmr: error:` naming `needle`, no panic.
+fn fails_with(o: &Output, needle: &str) {
+    let e = stderr(o);
+    assert!(!o.status.success(), "expected failure, got success: {e}");
+    assert!(!e.contains("panicked"), "panic: {e}");
+    let lines: Vec<&str> = e
+        .lines()
+        .filter(|l| l.starts_with("smcmr: error:"))
+        .collect();
+    assert_eq!(lines.len(), 1, "want one error line, got: {e}");
+    assert!(
+        lines[0].contains(needle),
+        "error '{}' does not mention '{needle}'",
+        lines[0]
+    );
+}
+
+fn write(dir: &Path, name: &str, content: &[u8]) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, content).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn help_lists_every_subcommand() {
+    let o = run(&["--help"]);
+    assert!(o.status.success());
+    let s = String::from_utf8_lossy(&o.stdout);
+    for c in [
+        "segment",
+        "info",
+        "curvature",
+        "affinity",
+        "spectra",
+        "sdf",
+        "solve",
+        "cluster",
+        "evaluate",
+        "psb",
+        "export",
+    ] {
+        assert!(s.contains(c), "--help lacks {c}");
+    }
+    let o = run(&["segment", "--help"]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("[default: 0.8]"));
+}
+
+#[test]
+fn embedded_default_segments_into_three_balls() {
+    let d = tmp("embedded");
+    let out = d.join("out");
+    let o = run(&["-q", "segment", "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let seg = std::fs::read_to_string(out.join("snowman.seg")).unwrap();
+    let labels: Vec<u32> = seg.lines().map(|l| l.parse().unwrap()).collect();
+    let mut distinct = labels.clone();
+    distinct.sort();
+    distinct.dedup();
+    assert_eq!(distinct.len(), 3);
+    // the three balls are stacked along y: faces at the bottom, middle and top of the
+    // snowman must carry three different labels, each shared by its whole region
+    let (m, _) = pipeline::embedded::default_mesh();
+    let region = |lo: f64, hi: f64| -> Vec<u32> {
+        let mut v: Vec<u32> = m
+            .triangles
+            .iter()
+            .zip(&labels)
+            .filter(|(t, _)| {
+                let y = t.iter().map(|&i| m.vertices[i as usize][1]).sum::<f64>() / 3.0;
+                y > lo && y < hi
+            })
+            .map(|(_, &l)| l)
+            .collect();
+        v.sort();
+        v.dedup();
+        v
+    };
+    let (bottom, middle, top) = (region(-1.0, -0.3), region(1.2, 1.7), region(2.7, 3.0));
+    assert_eq!(
+        (bottom.len(), middle.len(), top.len()),
+        (1, 1, 1),
+        "{bottom:?} {middle:?} {top:?}"
+    );
+    assert!(bottom[0] != middle[0] && middle[0] != top[0] && bottom[0] != top[0]);
+    for f in [
+        "snowman.ply",
+        "snowman.vtk",
+        "snowman.png",
+        "snowman.json",
+        "snowman.vlabels",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("snowman.json")).unwrap()).unwrap();
+    assert_eq!(rec["segments"], 3);
+    let info = run(&["info", "--json", out.join("snowman.ply").to_str().unwrap()]);
+    let r: serde_json::Value = serde_json::from_slice(&info.stdout).unwrap();
+    assert_eq!(r["components"], 1);
+    assert_eq!(r["boundary_edges"], 0);
+}
+
+#[test]
+fn bad_input_is_one_line_and_no_output() {
+    let d = tmp("bad");
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    let cases: Vec<(String, &str)> = vec![
+        (write(&d, "empty.off", b""), "empty.off: file is empty"),
+        (write(&d, "magic.off", b"PFF\n3 1 0\n"), "expected 'OFF'"),
+        (
+            write(&d, "trunc.off", b"OFF\n3 1 0\n0 0 0\n1 0 0\n"),
+            "truncated",
+        ),
+        (
+            write(
+                &d,
+                "nan.off",
+                b"OFF\n3 1 0\n0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n",
+            ),
+            "not finite",
+        ),
+        (
+            write(
+                &d,
+                "range.off",
+                b"OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 5\n",
+            ),
+            "out of range",
+        ),
+        (
+            write(&d, "huge.off", b"OFF\n4000000000 4000000000 0\n0 0 0\n"),
+            "vertex count 4000000000",
+        ),
+        (
+            write(&d, "huge2.off", b"OFF\n2000000000 4000000000 0\n0 0 0\n"),
+            "truncated",
+        ),
+        (write(&d, "mesh.stl", b"solid"), "unknown mesh extension"),
+        (d.display().to_string(), "is a directory"),
+        (d.join("missing.off").display().to_string(), "missing.off"),
+    ];
+    for (path, needle) in &cases {
+        fails_with(&run(&["segment", path, "-o", o]), needle);
+        fails_with(&run(&["info", path]), needle);
+    }
+    assert!(
+        !out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(),
+        "bad input left output files"
+    );
+    let good = write(
+        &d,
+        "tri.off",
+        b"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 1 2 3\n3 0 3 2\n",
+    );
+    fails_with(
+        &run(&["segment", &good, "-o", o, "--p", "nan"]),
+        "--p must be a finite number",
+    );
+    fails_with(
+        &run(&["segment", &good, "-o", o, "--p", "3"]),
+        "--p must be in (0, 2]",
+    );
+    fails_with(
+        &run(&["segment", &good, "-o", o, "-k", "0"]),
+        "-k must be between 1 and 1000",
+    );
+    fails_with(
+        &run(&["segment", &good, "-o", o, "--cone", "200"]),
+        "--cone",
+    );
+    // a damaged artifact is named
+    let art = write(&d, "bad.art", b"SMCMRART\x01\0\0\0\x05\0\0\0{}xxx");
+    fails_with(
+        &run(&["export", &art, "-o", d.join("x.npy").to_str().unwrap()]),
+        "bad.art",
+    );
+}
+
+fn cache_line(o: &Output) -> String {
+    stderr(o)
+        .lines()
+        .find(|l| l.starts_with("cache:"))
+        .unwrap_or_default()
+        .to_string()
+}
+
+/// Counts `(computed, reused)` of one stage from the `-v` cache line.
+fn count(line: &str, stage: &str) -> (usize, usize) {
+    let i = line
+        .find(&format!("{stage} "))
+        .unwrap_or_else(|| panic!("{stage} not in {line}"));
+    let rest = &line[i + stage.len() + 1..];
+    let nums: String = rest
+        .chars()
+        .take_while(|c| c.is_ascii_digit() || *c == '/')
+        .collect();
+    let (a, b) = nums.split_once('/').unwrap();
+    (a.parse().unwrap(), b.parse().unwrap())
+}
+
+#[test]
+fn cache_reruns_only_what_changed() {
+    let d = tmp("cache");
+    let cache = d.join("cache");
+    let mesh = d.join("m.off");
+    let (m, _) = pipeline::embedded::default_mesh();
+    std::fs::write(&mesh, mesh_io::off::to_string(&m)).unwrap();
+    let odir = d.join("o");
+    let base = |extra: &[&str]| {
+        let mut a = vec![
+            "-v",
+            "segment",
+            mesh.to_str().unwrap(),
+            "-o",
+            odir.to_str().unwrap(),
+            "--seg-only",
+            "--cache",
+            cache.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        let o = run(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        cache_line(&o)
+    };
+    let first = base(&["-k", "3"]);
+    assert_eq!(count(&first, "spectra"), (1, 0), "{first}");
+    let k4 = base(&["-k", "4"]);
+    assert_eq!(count(&k4, "spectra"), (0, 1), "{k4}");
+    assert_eq!(count(&k4, "solve"), (0, 1), "{k4}");
+    assert_eq!(count(&k4, "cluster"), (1, 0), "{k4}");
+    let p = base(&["-k", "4", "--p", "0.9"]);
+    assert_eq!(count(&p, "spectra"), (0, 1), "{p}");
+    assert_eq!(count(&p, "solve"), (1, 0), "{p}");
+    // rewriting the same bytes (new mtime) re-runs nothing
+    std::fs::write(&mesh, mesh_io::off::to_string(&m)).unwrap();
+    let t = base(&["-k", "4", "--p", "0.9"]);
+    assert!(t.starts_with("cache: 0 computed"), "{t}");
+    // a damaged entry is detected by its digest and rebuilt
+    for e in std::fs::read_dir(&cache).unwrap() {
+        let p = e.unwrap().path();
+        let b = std::fs::read(&p).unwrap();
+        let a = artifact::Artifact::from_bytes("x", &b).unwrap();
+        if a.header.stage == "spectra" {
+            let mut b = b.clone();
+            let n = b.len();
+            b[n - 3] ^= 0xff;
+            std::fs::write(&p, b).unwrap();
+        }
+    }
+    let o = run(&[
+        "-v",
+        "segment",
+        mesh.to_str().unwrap(),
+        "-o",
+        d.join("o").to_str().unwrap(),
+        "--seg-only",
+        "--cache",
+        cache.to_str().unwrap(),
+        "-k",
+        "4",
+        "--p",
+        "0.9",
+    ]);
+    assert!(
+        stderr(&o).contains("damaged cache entry rebuilt"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(count(&cache_line(&o), "spectra"), (1, 0));
+}
+
+#[test]
+fn stages_chain_through_artifacts_and_export() {
+    let d = tmp("stages");
+    let mesh = d.join("m.off");
+    let (m, _) = pipeline::embedded::default_mesh();
+    std::fs::write(&mesh, mesh_io::off::to_string(&m)).unwrap();
+    let ms = mesh.to_str().unwrap();
+    let p = |n: &str| d.join(n).display().to_string();
+    assert!(run(&["curvature", ms, "-o", &p("H.art")]).status.success());
+    assert!(run(&[
+        "spectra",
+        ms,
+        "--curvature",
+        &p("H.art"),
+        "-k",
+        "8",
+        "-o",
+        &p("E.art")
+    ])
+    .status
+    .success());
+    assert!(run(&[
+        "solve",
+        ms,
+        "--spectra",
+        &p("E.art"),
+        "-d",
+        "3",
+        "-o",
+        &p("U.art")
+    ])
+    .status
+    .success());
+    let o = run(&[
+        "cluster",
+        ms,
+        "--u",
+        &p("U.art"),
+        "-k",
+        "3",
+        "-o",
+        &p("L.art"),
+        "--seg",
+        &p("m.seg"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(p("m.seg")).unwrap().lines().count(),
+        m.n_triangles()
+    );
+    assert!(run(&["export", &p("E.art"), "-o", &p("X.npy")])
+        .status
+        .success());
+    let npy = std::fs::read(p("X.npy")).unwrap();
+    let hl = u16::from_le_bytes([npy[8], npy[9]]) as usize;
+    assert!(std::str::from_utf8(&npy[10..10 + hl])
+        .unwrap()
+        .contains(&format!("({}, 8)", m.n_vertices())));
+    assert_eq!(npy.len(), 10 + hl + m.n_vertices() * 8 * 8);
+    assert!(Path::new(&p("X.eigenvalues.npy")).is_file());
+    assert!(run(&["affinity", ms, "-o", &p("L.art")]).status.success());
+    assert!(run(&["export", &p("L.art"), "-o", &p("L.mtx")])
+        .status
+        .success());
+    assert!(std::fs::read_to_string(p("L.mtx"))
+        .unwrap()
+        .starts_with("%%MatrixMarket matrix coordinate real general"));
+    // an artifact from another mesh is refused
+    let other = d.join("o.off");
+    std::fs::write(
+        &other,
+        mesh_io::off::to_string(&pipeline::embedded::snowman(40, 24)),
+    )
+    .unwrap();
+    fails_with(
+        &run(&[
+            "spectra",
+            other.to_str().unwrap(),
+            "--curvature",
+            &p("H.art"),
+            "-o",
+            &p("E2.art"),
+        ]),
+        "another mesh",
+    );
+    // the SDF stage and its export
+    assert!(run(&["sdf", ms, "--rays", "10", "-o", &p("S.art")])
+        .status
+        .success());
+    assert!(run(&["export", &p("S.art"), "-o", &p("s.csv")])
+        .status
+        .success());
+    assert_eq!(
+        std::fs::read_to_string(p("s.csv")).unwrap().lines().count(),
+        m.n_triangles() + 1
+    );
+    let o = run(&[
+        "evaluate",
+        &p("m.seg"),
+        "--human",
+        &p("m.seg"),
+        "--mesh",
+        ms,
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["scores"]["ri_error"], 0.0);
+}
+
+/// Writes a small manifest over the fixtures into `dir` and returns its path.
+fn demo_manifest(dir: &Path, cache: &Path, out: &str) -> PathBuf {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    let text = format!(
+        "name = \"t\"\nk = \"params\"\n[meshes]\npaths = [\"{}/snowman.off\", \"{}/dumbbell.ply\", \"{}/cube.obj\"]\n[params]\nd = 3\n[sweep]\nk = [2, 3]\np = [0.8, 1.0]\n[output]\ndir = \"{out}\"\ncache = \"{}\"\nall_outputs = false\n",
+        fixtures.display(),
+        fixtures.display(),
+        fixtures.display(),
+        cache.display()
+    );
+    let p = dir.join(format!("{out}.toml"));
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn seg_files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = Vec::new();
+    for var in std::fs::read_dir(dir).unwrap() {
+        let var = var.unwrap().path();
+        if !var.is_dir() {
+            continue;
+        }
+        for f in std::fs::read_dir(var.join("meshes")).unwrap() {
+            let f = f.unwrap().path();
+            if f.extension().is_some_and(|e| e == "seg") {
+                v.push((
+                    f.strip_prefix(dir).unwrap().display().to_string(),
+                    std::fs::read(&f).unwrap(),
+                ));
+            }
+        }
+    }
+    v.sort();
+    v
+}
+
+#[test]
+fn manifest_runs_are_reproducible_concurrent_safe_and_shardable() {
+    let d = tmp("manifest");
+    let cache = d.join("cache");
+    // two processes on one cache at once
+    let m1 = demo_manifest(&d, &cache, "a");
+    let m2 = demo_manifest(&d, &cache, "b");
+    let c1 = bin()
+        .args(["-q", "run", m1.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    let c2 = bin()
+        .args(["-q", "run", m2.to_str().unwrap()])
+        .spawn()
+        .unwrap();
+    assert!(c1.wait_with_output().unwrap().status.success());
+    assert!(c2.wait_with_output().unwrap().status.success());
+    // every cache entry is intact and no temporary file is left
+    let mut n = 0;
+    for e in std::fs::read_dir(&cache).unwrap() {
+        let p = e.unwrap().path();
+        assert!(
+            p.extension().is_some_and(|x| x == "art"),
+            "stray file {}",
+            p.display()
+        );
+        artifact::Artifact::read(&p).unwrap_or_else(|e| panic!("{e}"));
+        n += 1;
+    }
+    assert!(n > 10);
+    // same labels bit for bit in both runs
+    let a = seg_files(&d.join("a"));
+    let b = seg_files(&d.join("b"));
+    assert_eq!(a.len(), 12);
+    assert_eq!(a, b);
+    // status says fresh without running anything
+    let o = run(&["status", m1.to_str().unwrap()]);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("12 fresh, 0 stale, 0 missing"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    // shards over a fresh cache: 0/2 then 1/2, then report merges; same labels
+    let cache2 = d.join("cache2");
+    let m3 = demo_manifest(&d, &cache2, "c");
+    let o = run(&["status", m3.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("0 fresh, 0 stale, 12 missing"));
+    assert!(run(&["-q", "run", m3.to_str().unwrap(), "--shard", "0/2"])
+        .status
+        .success());
+    let o = run(&["status", m3.to_str().unwrap()]);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("6 fresh"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(run(&["-q", "run", m3.to_str().unwrap(), "--shard", "1/2"])
+        .status
+        .success());
+    let o = run(&["report", m3.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert_eq!(
+        seg_files(&d.join("c")),
+        a.iter()
+            .map(|(n, s)| (n.clone(), s.clone()))
+            .collect::<Vec<_>>()
+    );
+    let per_mesh = std::fs::read_to_string(d.join("c/k2_p0.8/per_mesh.tsv")).unwrap();
+    assert_eq!(per_mesh.lines().count(), 4, "{per_mesh}");
+    assert!(d.join("c/provenance.json").is_file());
+    // clean keeps what manifest a references, removes the rest
+    let extra = cache.join("0000.art");
+    std::fs::write(&extra, b"junk").unwrap();
+    assert!(run(&["-q", "clean", m1.to_str().unwrap()]).status.success());
+    assert!(!extra.exists());
+    assert!(run(&["status", m1.to_str().unwrap()])
+        .stdout
+        .windows(7)
+        .any(|w| w == b"12 fres"));
+    // bad manifests are one-line errors
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, "[params]\np = 7\n[meshes]\npaths = [\"x.off\"]\n").unwrap();
+    fails_with(
+        &run(&["run", bad.to_str().unwrap()]),
+        "--p must be in (0, 2]",
+    );
+    std::fs::write(&bad, "[params]\nfoo = 1\n").unwrap();
+    fails_with(&run(&["run", bad.to_str().unwrap()]), "bad.toml");
+    std::fs::write(&bad, "[meshes]\npaths = [\"nothing-*.off\"]\n").unwrap();
+    fails_with(&run(&["run", bad.to_str().unwrap()]), "matches no file");
+}
