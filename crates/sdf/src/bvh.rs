@@ -438,9 +438,29 @@ impl Bvh {
             } else {
                 let node = &self.nodes[c as usize];
                 let (d, mask) = ray.slab4(node, best);
-                if mask.count_ones() == 1 {
+                let rest = mask & mask.wrapping_sub(1);
+                if mask != 0 && rest == 0 {
+                    // one child hit: descend
                     let s = mask.trailing_zeros() as usize;
                     (c, n) = (node.child[s], node.count[s]);
+                    continue;
+                }
+                if rest != 0 && rest & (rest - 1) == 0 {
+                    // two children hit: defer the farther, descend into the nearer
+                    let (s0, s1) = (
+                        mask.trailing_zeros() as usize,
+                        rest.trailing_zeros() as usize,
+                    );
+                    let (near, far) = if d[s0] <= d[s1] { (s0, s1) } else { (s1, s0) };
+                    let h = (node.child[far], node.count[far], d[far]);
+                    if sp < STACK {
+                        stack[sp] = MaybeUninit::new(h);
+                        sp += 1;
+                    } else if let Some(r) = self.sub_query(h.0, h.1, &ray, best, &skip) {
+                        best = r.0;
+                        best_id = r.1;
+                    }
+                    (c, n) = (node.child[near], node.count[near]);
                     continue;
                 }
                 if mask != 0 {
@@ -545,18 +565,22 @@ struct Ray {
     /// row of [`Node4::bounds`] holding the entry (near) plane per axis: `lo` (k) for a
     /// non-negative `inv[k]`, else `hi` (k + 3); the exit row is the other one
     near: [usize; 3],
+    /// the exit rows, `near[k] ± 3`
+    far: [usize; 3],
 }
 
 impl Ray {
     fn new(o: [f32; 3], d: [f32; 3]) -> Ray {
         let inv = [safe_inv(d[0]), safe_inv(d[1]), safe_inv(d[2])];
         let near = [0, 1, 2].map(|k| if inv[k] >= 0.0 { k } else { k + 3 });
+        let far = [0, 1, 2].map(|k| if inv[k] >= 0.0 { k + 3 } else { k });
         Ray {
             o,
             d,
             inv,
             o_inv: [o[0] * inv[0], o[1] * inv[1], o[2] * inv[2]],
             near,
+            far,
         }
     }
 
@@ -578,8 +602,7 @@ impl Ray {
                 let mut t0 = _mm_setzero_ps();
                 let mut t1 = _mm_set1_ps(tmax);
                 for k in 0..3 {
-                    let nr = self.near[k];
-                    let fr = if nr < 3 { nr + 3 } else { nr - 3 };
+                    let (nr, fr) = (self.near[k], self.far[k]);
                     let inv = _mm_set1_ps(self.inv[k]);
                     let oi = _mm_set1_ps(self.o_inv[k]);
                     let a = _mm_sub_ps(_mm_mul_ps(_mm_load_ps(n.bounds[nr].as_ptr()), inv), oi);
@@ -598,8 +621,7 @@ impl Ray {
             let mut t0 = [0.0f32; 4];
             let mut t1 = [tmax; 4];
             for k in 0..3 {
-                let nr = self.near[k];
-                let fr = if nr < 3 { nr + 3 } else { nr - 3 };
+                let (nr, fr) = (self.near[k], self.far[k]);
                 for s in 0..4 {
                     let a = n.bounds[nr][s] * self.inv[k] - self.o_inv[k];
                     let b = n.bounds[fr][s] * self.inv[k] - self.o_inv[k];

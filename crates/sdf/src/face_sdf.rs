@@ -57,23 +57,17 @@ pub fn face_sdf(mesh: &Mesh, params: &SdfParams) -> Result<FaceSdf, Error> {
     }
     let bvh = Bvh::new(mesh);
     let caster = ConeCaster::new(mesh, &bvh, params);
-    // faces in BVH leaf order: neighbouring rays traverse the same nodes (cache reuse)
+    // faces in BVH leaf order, in batches cast sample-major (see `cast_batch`)
     let order = bvh.leaf_order();
     let in_order: Vec<Option<f64>> = order
-        .par_iter()
-        .map_init(Scratch::default, |scratch, &f| {
-            let f = f as usize;
-            let [a, b, c] = mesh.triangles[f].map(|i| mesh.vertices[i as usize]);
-            let n = cross(sub(b, a), sub(c, a));
-            let l = norm(n);
-            if !(l > 0.0 && l.is_finite()) {
-                return None;
-            }
-            let p = scale(add(add(a, b), c), 1.0 / 3.0);
-            let f32_ = f as u32;
-            caster.cast(p, scale(n, -1.0 / l), scratch, |t| t == f32_)
+        .par_chunks(BATCH)
+        .map_init(Scratch::default, |scratch, chunk| {
+            let cones: Vec<Option<Cone>> =
+                chunk.iter().map(|&f| face_cone(mesh, f as usize)).collect();
+            caster.cast_batch(&cones, scratch, |i, t| t == chunk[i])
         })
-        .collect();
+        .collect::<Vec<Vec<Option<f64>>>>()
+        .concat();
     let vals = scatter(mesh.triangles.len(), order, in_order);
     let (raw, missed) = fill(mesh, vals, mesh_io::topology::triangle_adjacency);
     let normalized = normalize_log(&raw, params.alpha);
@@ -81,6 +75,20 @@ pub fn face_sdf(mesh: &Mesh, params: &SdfParams) -> Result<FaceSdf, Error> {
         raw,
         normalized,
         missed,
+    })
+}
+
+/// Centroid and inward unit normal of face `f`; `None` for a zero-area face.
+fn face_cone(mesh: &Mesh, f: usize) -> Option<Cone> {
+    let [a, b, c] = mesh.triangles[f].map(|i| mesh.vertices[i as usize]);
+    let n = cross(sub(b, a), sub(c, a));
+    let l = norm(n);
+    if !(l > 0.0 && l.is_finite()) {
+        return None;
+    }
+    Some(Cone {
+        origin: scale(add(add(a, b), c), 1.0 / 3.0),
+        axis: scale(n, -1.0 / l),
     })
 }
 
@@ -112,14 +120,25 @@ pub(crate) fn fill(
     (raw, missed)
 }
 
+/// Elements (faces or vertices) per batch of [`ConeCaster::cast_batch`].
+pub(crate) const BATCH: usize = 64;
+
+/// Apex and unit axis (pointing into the object) of one cone of rays.
+#[derive(Clone, Copy)]
+pub(crate) struct Cone {
+    pub(crate) origin: [f64; 3],
+    pub(crate) axis: [f64; 3],
+}
+
 /// Per-thread buffers of a [`ConeCaster`].
 #[derive(Default)]
 pub(crate) struct Scratch {
     dirs: Vec<[f64; 3]>,
     lens: Vec<f64>,
+    counts: Vec<usize>,
 }
 
-/// Casts the cone of one surface point and reduces it to one SDF value.
+/// Casts cones of rays and reduces each to one SDF value.
 pub(crate) struct ConeCaster<'a> {
     mesh: &'a Mesh,
     bvh: &'a Bvh,
@@ -145,26 +164,57 @@ impl<'a> ConeCaster<'a> {
         }
     }
 
-    /// Robust mean length of the counted rays from `origin` around the unit `axis`
-    /// (pointing into the object); triangles with `skip(tri)` are transparent. `None`
-    /// when no ray counts.
-    pub(crate) fn cast(
+    /// Robust mean length of the counted rays of each cone (`None` for a `None` cone or
+    /// when no ray counts); for cone `i` the triangles with `skip(i, tri)` are
+    /// transparent. Rays are cast sample-major (ray `j` of every cone, then ray `j + 1`):
+    /// neighbouring cones have similar axes, so consecutive rays run nearly parallel
+    /// through the same BVH nodes, which keeps them in cache. The result does not depend
+    /// on the order.
+    pub(crate) fn cast_batch(
         &self,
-        origin: [f64; 3],
-        axis: [f64; 3],
+        cones: &[Option<Cone>],
         s: &mut Scratch,
-        skip: impl Fn(u32) -> bool,
-    ) -> Option<f64> {
-        cone_directions_into(axis, self.cone_rad, &self.samples, &mut s.dirs);
+        skip: impl Fn(usize, u32) -> bool,
+    ) -> Vec<Option<f64>> {
+        let r = self.samples.len();
+        let m = cones.len();
+        s.dirs.clear();
+        s.dirs.resize(m * r, [0.0; 3]);
         s.lens.clear();
-        for &d in &s.dirs {
-            if let Some(h) = self.bvh.intersect_skip(origin, d, self.tmax, &skip) {
-                let hn = mesh_io::geometry::triangle_cross(self.mesh, h.tri as usize);
-                if dot(d, hn) > 0.0 {
-                    s.lens.push(h.t);
+        s.lens.resize(m * r, 0.0);
+        s.counts.clear();
+        s.counts.resize(m, 0);
+        let mut one = Vec::with_capacity(r);
+        for (i, c) in cones.iter().enumerate() {
+            if let Some(c) = c {
+                cone_directions_into(c.axis, self.cone_rad, &self.samples, &mut one);
+                s.dirs[i * r..(i + 1) * r].copy_from_slice(&one);
+            }
+        }
+        for j in 0..r {
+            for (i, c) in cones.iter().enumerate() {
+                let Some(c) = c else { continue };
+                let d = s.dirs[i * r + j];
+                if let Some(h) = self
+                    .bvh
+                    .intersect_skip(c.origin, d, self.tmax, |t| skip(i, t))
+                {
+                    let hn = mesh_io::geometry::triangle_cross(self.mesh, h.tri as usize);
+                    if dot(d, hn) > 0.0 {
+                        s.lens[i * r + s.counts[i]] = h.t;
+                        s.counts[i] += 1;
+                    }
                 }
             }
         }
-        robust_mean(&mut s.lens, self.mads)
+        (0..m)
+            .map(|i| {
+                if cones[i].is_some() {
+                    robust_mean(&mut s.lens[i * r..i * r + s.counts[i]], self.mads)
+                } else {
+                    None
+                }
+            })
+            .collect()
     }
 }

@@ -9,7 +9,7 @@
 //! Per-vertex rays (rather than an average of the incident faces' values) sample the
 //! diameter at the vertex itself; on a sphere of radius `r` both give about `2r`.
 
-use crate::face_sdf::{fill, scatter, ConeCaster, Scratch};
+use crate::face_sdf::{fill, scatter, Cone, ConeCaster, Scratch, BATCH};
 use crate::{normalize_log, Bvh, Error, SdfParams};
 use mesh_io::Mesh;
 use rayon::prelude::*;
@@ -61,21 +61,24 @@ pub fn vertex_sdf(mesh: &Mesh, params: &SdfParams) -> Result<VertexSdf, Error> {
             }
         }
     }
+    let tris = &mesh.triangles;
     let in_order: Vec<Option<f64>> = order
-        .par_iter()
-        .map_init(Scratch::default, |scratch, &v| {
-            let v = v as usize;
-            let n = normals[v];
-            if n == [0.0; 3] {
-                return None;
-            }
-            let vi = v as u32;
-            let tris = &mesh.triangles;
-            caster.cast(mesh.vertices[v], [-n[0], -n[1], -n[2]], scratch, |t| {
-                tris[t as usize].contains(&vi)
-            })
+        .par_chunks(BATCH)
+        .map_init(Scratch::default, |scratch, chunk| {
+            let cones: Vec<Option<Cone>> = chunk
+                .iter()
+                .map(|&v| {
+                    let n = normals[v as usize];
+                    (n != [0.0; 3]).then_some(Cone {
+                        origin: mesh.vertices[v as usize],
+                        axis: [-n[0], -n[1], -n[2]],
+                    })
+                })
+                .collect();
+            caster.cast_batch(&cones, scratch, |i, t| tris[t as usize].contains(&chunk[i]))
         })
-        .collect();
+        .collect::<Vec<Vec<Option<f64>>>>()
+        .concat();
     // vertices of degenerate triangles only, or of none, cast no rays
     let vals = scatter(mesh.vertices.len(), &order, in_order);
     let (raw, missed) = fill(mesh, vals, |m| {
