@@ -280,7 +280,9 @@ fn norm2(a: &[f64]) -> f64 {
 }
 
 /// Dense path: eigenvectors of `L + alpha sum_c u_c u_c^T` for the `nev` smallest
-/// eigenvalues, `alpha = 2 ||L||_inf + 1` (above every eigenvalue of `L`).
+/// eigenvalues, `alpha = 2 ||L||_inf + 1` (above every eigenvalue of `L`), formed only
+/// on the vertices of components with at least two vertices (a single-vertex component
+/// has a zero row and only its trivial pair), so its size is at most `2 (n - c)`.
 fn dense_smallest(
     l: &SymCsr,
     consts: &Constants,
@@ -289,15 +291,26 @@ fn dense_smallest(
 ) -> Result<Vec<Vec<f64>>, Error> {
     let n = l.n;
     let alpha = 2.0 * norm + 1.0;
-    let mut a = Mat::<f64>::zeros(n, n);
-    for i in 0..n {
+    let keep: Vec<usize> = (0..n)
+        .filter(|&i| consts.inv_size[consts.comp[i] as usize] < 1.0)
+        .collect();
+    let mut pos = vec![usize::MAX; n];
+    for (p, &i) in keep.iter().enumerate() {
+        pos[i] = p;
+    }
+    let m = keep.len();
+    let mut a = Mat::<f64>::zeros(m, m);
+    for (r, &i) in keep.iter().enumerate() {
         for p in l.offsets[i]..l.offsets[i + 1] {
-            a[(i, l.cols[p] as usize)] = l.vals[p];
+            let c = pos[l.cols[p] as usize];
+            if c != usize::MAX {
+                a[(r, c)] = l.vals[p];
+            }
         }
     }
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); consts.count];
-    for (i, &c) in consts.comp.iter().enumerate() {
-        members[c as usize].push(i);
+    for (r, &i) in keep.iter().enumerate() {
+        members[consts.comp[i] as usize].push(r);
     }
     for (c, mem) in members.iter().enumerate() {
         let w = alpha * consts.inv_size[c];
@@ -311,8 +324,14 @@ fn dense_smallest(
         .self_adjoint_eigen(Side::Lower)
         .map_err(|e| Error::numerical(format!("dense eigensolver: {e:?}")))?;
     let u = evd.U();
-    Ok((0..nev)
-        .map(|j| (0..n).map(|i| u[(i, j)]).collect())
+    Ok((0..nev.min(m))
+        .map(|j| {
+            let mut v = vec![0.0; n];
+            for (r, &i) in keep.iter().enumerate() {
+                v[i] = u[(r, j)];
+            }
+            v
+        })
         .collect())
 }
 

@@ -136,6 +136,19 @@ fn tiny_inputs_return_what_exists_with_a_warning() {
     let e = smallest_eigenpairs(&l, 3).unwrap();
     assert!(e.values.is_empty() && e.warnings.len() == 1);
     assert!(smallest_eigenpairs(&l, 0).unwrap().values.is_empty());
+    // a large matrix with one small component among 20,000 isolated vertices: the dense
+    // path works on the 3 non-isolated vertices only
+    let e = smallest_eigenpairs(
+        &laplacian(20_003, &[(20_000, 20_001, 1.0), (20_001, 20_002, 1.0)]),
+        15,
+    )
+    .unwrap();
+    assert_eq!(
+        (e.values.len(), e.n_trivial, e.warnings.len()),
+        (2, 20_001, 1)
+    );
+    assert!((e.values[0] - 1.0).abs() < 1e-12 && (e.values[1] - 3.0).abs() < 1e-12);
+    assert!(e.unit_vectors[0][..20_000].iter().all(|x| *x == 0.0));
     // a sparse-path problem with fewer pairs than asked: many components
     let edges: Vec<(usize, usize, f64)> = (0..300).map(|i| (2 * i, 2 * i + 1, 1.0)).collect();
     let e = smallest_eigenpairs(&laplacian(600, &edges), 5).unwrap();
