@@ -14,7 +14,8 @@ fn sphere_mean_curvature_is_inverse_radius() {
         let m = icosphere(r, 4).unwrap();
         let h = mean_curvature(&m);
         let worst = h.iter().map(|x| (x * r - 1.0).abs()).fold(0.0, f64::max);
-        assert!(worst < 0.01, "r={r}: max relative error {worst}");
+        // measured 7.2e-6 at 4 subdivisions (1% would be enough for segmentation)
+        assert!(worst < 1e-4, "r={r}: max relative error {worst}");
         // the orientation flips the sign
         let mut flipped = m.clone();
         for t in &mut flipped.triangles {
@@ -42,6 +43,8 @@ fn mixed_areas_sum_to_total_area() {
 
 #[test]
 fn cylinder_mean_curvature_is_half_inverse_radius() {
+    // a regular cylinder mesh gives 1/(2r) to rounding (measured 6e-14), also at the
+    // open ends, where boundary vertices take their interior neighbours' mean
     let r = 1.5;
     let m = cylinder(r, 6.0, 96, 41).unwrap();
     let h = mean_curvature(&m);
@@ -51,7 +54,7 @@ fn cylinder_mean_curvature_is_half_inverse_radius() {
         if v[2].abs() < 2.5 {
             let rel = (h[i] * 2.0 * r - 1.0).abs();
             assert!(
-                rel < 0.01,
+                rel < 1e-9,
                 "vertex {i} z={} H={} expected {}",
                 v[2],
                 h[i],
@@ -62,7 +65,7 @@ fn cylinder_mean_curvature_is_half_inverse_radius() {
     // boundary vertices take the mean of interior neighbours: close to 1/(2r) too
     for i in (0..m.n_vertices()).filter(|&i| b[i]) {
         assert!(
-            (h[i] * 2.0 * r - 1.0).abs() < 0.02,
+            (h[i] * 2.0 * r - 1.0).abs() < 1e-9,
             "boundary vertex {i}: {}",
             h[i]
         );
@@ -72,6 +75,7 @@ fn cylinder_mean_curvature_is_half_inverse_radius() {
 #[test]
 fn torus_mean_curvature_matches_closed_form() {
     let (big_r, r) = (3.0, 1.0);
+    // measured: max error 5.2e-4 of max |H| on this 180 x 60 grid
     let m = torus(big_r, r, 180, 60).unwrap();
     let h = mean_curvature(&m);
     let mut worst = 0.0f64;
@@ -82,7 +86,7 @@ fn torus_mean_curvature_matches_closed_form() {
         // scale the error by max |H| (H crosses zero on the inner side)
         worst = worst.max((h[i] - exact).abs() / (0.5 * (big_r + 2.0 * r) / (r * (big_r + r))));
     }
-    assert!(worst < 0.03, "max error relative to max |H|: {worst}");
+    assert!(worst < 2e-3, "max error relative to max |H|: {worst}");
 }
 
 #[test]
