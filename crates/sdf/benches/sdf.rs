@@ -30,6 +30,8 @@ fn bench(c: &mut Criterion) {
     };
     let mut g = c.benchmark_group("sdf");
     g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_secs(1));
+    g.measurement_time(std::time::Duration::from_secs(3));
     for (name, mesh) in meshes() {
         g.throughput(Throughput::Elements(mesh.triangles.len() as u64));
         g.bench_function(format!("bvh_build/{name}"), |b| b.iter(|| Bvh::new(&mesh)));

@@ -2,16 +2,18 @@
 //!
 //! Build: binned surface area heuristic (Wald, "On fast construction of SAH-based bounding
 //! volume hierarchies", IEEE RT 2007): at each node the triangle centroids are binned into
-//! 16 bins per axis and the split minimising `A_L N_L + A_R N_R` (surface areas of the
-//! child boxes times triangle counts) is taken when `C_t + (A_L N_L + A_R N_R) / A < N`
-//! (node visit cost `C_t = 1` triangle test); nodes above 8 triangles are always split
-//! (object median when every centroid falls in one bin). The binary tree is then
-//! collapsed into a 4-wide tree (each 4-wide node takes the children of its binary node,
-//! repeatedly opening the inner child of largest area until it has four; Wald, Benthin,
-//! Boulos, "Getting rid of packets", IEEE RT 2008), whose four child boxes are tested at
-//! once with SSE. Traversal keeps an explicit stack of deferred children with their entry
-//! distances, descends into the nearest hit child first and drops deferred children
-//! entered beyond the best hit.
+//! 16 bins per axis and the split minimising `A_L P_L + A_R P_R` (surface areas of the
+//! child boxes times their numbers of 4-triangle packets, `P = ceil(N / 4)`) is taken
+//! when `C_t + (A_L P_L + A_R P_R) / A < P` (node visit cost `C_t = 0.5` packet tests,
+//! the best of 0, 0.25, 0.5, 1, 2 by instruction count on PSB meshes 1 and 21); nodes
+//! above 8 triangles are always split (object median when every centroid falls in one
+//! bin). The binary tree is then collapsed into a 4-wide tree (each 4-wide node takes the
+//! children of its binary node, repeatedly opening the inner child of largest area until
+//! it has four; Wald, Benthin, Boulos, "Getting rid of packets", IEEE RT 2008), whose
+//! four child boxes are tested at once with SSE; leaf triangles are stored in packets of
+//! four and also tested four at a time. Traversal keeps an explicit stack of deferred
+//! children with their entry distances, descends into the nearest hit child first and
+//! drops deferred children entered beyond the best hit.
 //!
 //! Intersection: Möller–Trumbore ("Fast, minimum storage ray/triangle intersection",
 //! J. Graphics Tools 1997) in `f32` on coordinates relative to the bounding box centre,
@@ -29,8 +31,8 @@ use std::mem::MaybeUninit;
 const BINS: usize = 16;
 const MAX_LEAF: usize = 8;
 const STACK: usize = 192;
-/// Cost of visiting a node relative to one triangle test, in the SAH.
-const TRAVERSAL_COST: f32 = 1.0;
+/// Cost of visiting a node relative to one 4-triangle packet test, in the SAH.
+const TRAVERSAL_COST: f32 = 0.5;
 
 /// A ray hit: `origin + t * dir` lies on triangle `tri` (index into `mesh.triangles`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,7 +47,7 @@ pub struct Hit {
 #[repr(C, align(32))]
 struct Node {
     lo: [f32; 3],
-    /// Interior: index of the left child (right child = left + 1). Leaf: first triangle.
+    /// Interior: index of the left child (right child = left + 1). Leaf: first triangle in build order.
     first: u32,
     hi: [f32; 3],
     /// 0 for an interior node, else the number of triangles of the leaf.
@@ -66,11 +68,11 @@ impl Node {
     }
 }
 
-/// Flag of [`Node4::child`] for a leaf slot (the rest is the first triangle).
+/// Flag of [`Node4::child`] for a leaf slot (the rest is its first packet in `Bvh::tris`).
 const LEAF: u32 = 1 << 31;
 
-/// A 4-wide node: child boxes in structure-of-arrays form (`lo[axis][slot]`), for each
-/// slot either an inner node index, or `LEAF | first triangle` with `count` triangles;
+/// A 4-wide node: child boxes in structure-of-arrays form (`bounds[row][slot]`), for each
+/// slot either an inner node index, or `LEAF | first packet` with `count` packets;
 /// unused slots have `count == EMPTY` and NaN coordinates (never hit, see `Ray::slab4`).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
@@ -107,13 +109,46 @@ struct Tri {
     e2: [f32; 3],
 }
 
+/// Four triangles of one leaf in structure-of-arrays form (`v0[axis][lane]`); unused
+/// lanes are NaN and never hit.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+struct Tri4 {
+    v0: [[f32; 4]; 3],
+    e1: [[f32; 4]; 3],
+    e2: [[f32; 4]; 3],
+}
+
+impl Tri4 {
+    /// Packs up to four triangles.
+    fn pack(tris: &[Tri]) -> Tri4 {
+        let mut p = Tri4 {
+            v0: [[f32::NAN; 4]; 3],
+            e1: [[f32::NAN; 4]; 3],
+            e2: [[f32::NAN; 4]; 3],
+        };
+        for (l, t) in tris.iter().take(4).enumerate() {
+            for k in 0..3 {
+                p.v0[k][l] = t.v0[k];
+                p.e1[k][l] = t.e1[k];
+                p.e2[k][l] = t.e2[k];
+            }
+        }
+        p
+    }
+}
+
 /// A BVH over the non-degenerate triangles of a mesh (module docs). Immutable after
 /// [`Bvh::new`]; queries are `&self` and may run from many threads.
 #[derive(Clone, Debug)]
 pub struct Bvh {
     /// 4-wide nodes, root first.
     nodes: Vec<Node4>,
-    tris: Vec<Tri>,
+    /// Leaf triangles in packets of four; a leaf is a run of packets.
+    tris: Vec<Tri4>,
+    /// Mesh triangle index per packet lane (`u32::MAX` for unused lanes).
+    lane_ids: Vec<[u32; 4]>,
+    /// Mesh triangle indices in leaf order.
     ids: Vec<u32>,
     center: [f64; 3],
     lo: [f64; 3],
@@ -196,6 +231,7 @@ impl Bvh {
             return Bvh {
                 nodes: Vec::new(),
                 tris: Vec::new(),
+                lane_ids: Vec::new(),
                 ids: Vec::new(),
                 center: [0.0; 3],
                 lo: [0.0; 3],
@@ -262,7 +298,7 @@ impl Bvh {
             let split = best_split(&order[first..first + count], &boxes, &cents, &cb);
             let mid = match split {
                 Some((axis, k, cost))
-                    if cost < bb.half_area() * (count as f32 - TRAVERSAL_COST)
+                    if cost < bb.half_area() * (count.div_ceil(4) as f32 - TRAVERSAL_COST)
                         || count > MAX_LEAF =>
                 {
                     let (s, c) = (&mut order[first..first + count], &cents);
@@ -300,7 +336,7 @@ impl Bvh {
             work.push((left + 1, first + mid, count - mid));
             work.push((left, first, mid));
         }
-        let tris = order
+        let flat: Vec<Tri> = order
             .iter()
             .map(|&i| {
                 let [a, b, c] = verts[i as usize];
@@ -311,7 +347,22 @@ impl Bvh {
                 }
             })
             .collect();
-        let ids = order.iter().map(|&i| keep[i as usize]).collect();
+        let ids: Vec<u32> = order.iter().map(|&i| keep[i as usize]).collect();
+        let mut tris: Vec<Tri4> = Vec::with_capacity(n / 2 + 1);
+        let mut lane_ids: Vec<[u32; 4]> = Vec::with_capacity(n / 2 + 1);
+        // packets of the binary leaf `b`: (LEAF | first packet, packet count)
+        let mut leaf = |b: &Node| -> (u32, u32) {
+            let first = tris.len();
+            let (s, e) = (b.first as usize, (b.first + b.count) as usize);
+            for c in (s..e).step_by(4) {
+                let ce = (c + 4).min(e);
+                tris.push(Tri4::pack(&flat[c..ce]));
+                let mut l = [u32::MAX; 4];
+                l[..ce - c].copy_from_slice(&ids[c..ce]);
+                lane_ids.push(l);
+            }
+            (first as u32 | LEAF, (tris.len() - first) as u32)
+        };
         let node = |i: usize| pairs[i >> 1].0[i & 1];
         let mut wide: Vec<Node4> = Vec::with_capacity(pairs.len() / 2 + 1);
         wide.push(Node4::EMPTY);
@@ -319,7 +370,8 @@ impl Bvh {
         let mut todo = vec![(0usize, 0usize)];
         if node(0).count > 0 {
             // a root leaf: one wide node with one leaf slot
-            wide[0].set(0, &node(0), node(0).first | LEAF, node(0).count);
+            let (code, np) = leaf(&node(0));
+            wide[0].set(0, &node(0), code, np);
             todo.clear();
         }
         while let Some((bi, wi)) = todo.pop() {
@@ -341,7 +393,8 @@ impl Bvh {
             for (slot, &k) in kids.iter().enumerate() {
                 let c = node(k);
                 if c.count > 0 {
-                    wide[wi].set(slot, &c, c.first | LEAF, c.count);
+                    let (code, np) = leaf(&c);
+                    wide[wi].set(slot, &c, code, np);
                 } else {
                     let w = wide.len();
                     wide.push(Node4::EMPTY);
@@ -353,6 +406,7 @@ impl Bvh {
         Bvh {
             nodes: wide,
             tris,
+            lane_ids,
             ids,
             center,
             lo,
@@ -422,18 +476,13 @@ impl Bvh {
         // deferred children: (child code, count, entry distance)
         let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
         let mut sp = 0usize;
-        // current subtree: inner node index, or LEAF | first triangle with `n` triangles
+        // current subtree: inner node index, or LEAF | first packet with `n` packets
         let (mut c, mut n) = (0u32, 0u32);
         loop {
             if c & LEAF != 0 {
-                let first = (c & !LEAF) as usize;
-                for k in first..first + n as usize {
-                    if let Some(t) = ray.moller_trumbore(&self.tris[k]) {
-                        if t < best && !skip(self.ids[k]) {
-                            best = t;
-                            best_id = self.ids[k];
-                        }
-                    }
+                if let Some((t, id)) = self.leaf_hit(c, n, &ray, best, &skip) {
+                    best = t;
+                    best_id = id;
                 }
             } else {
                 let node = &self.nodes[c as usize];
@@ -517,6 +566,34 @@ impl Bvh {
         }
     }
 
+    /// Closest non-skipped hit below `best` among the `n` packets of leaf code `c`.
+    #[inline(always)]
+    fn leaf_hit(
+        &self,
+        c: u32,
+        n: u32,
+        ray: &Ray,
+        best: f32,
+        skip: &impl Fn(u32) -> bool,
+    ) -> Option<(f32, u32)> {
+        let first = (c & !LEAF) as usize;
+        let mut b = best;
+        let mut out = None;
+        for k in first..first + n as usize {
+            let (t, mut mask) = ray.moller_trumbore4(&self.tris[k], b);
+            while mask != 0 {
+                let l = mask.trailing_zeros() as usize;
+                mask &= mask - 1;
+                let id = self.lane_ids[k][l];
+                if t[l] < b && !skip(id) {
+                    b = t[l];
+                    out = Some((t[l], id));
+                }
+            }
+        }
+        out
+    }
+
     /// Closest hit below `best` in the subtree of child code `c` (leaf with `n` triangles
     /// or inner node), by recursion: the stack overflow path.
     fn sub_query(
@@ -530,15 +607,7 @@ impl Bvh {
         let mut out: Option<(f32, u32)> = None;
         let mut b = best;
         if c & LEAF != 0 {
-            let first = (c & !LEAF) as usize;
-            for k in first..first + n as usize {
-                if let Some(t) = ray.moller_trumbore(&self.tris[k]) {
-                    if t < b && !skip(self.ids[k]) {
-                        b = t;
-                        out = Some((t, self.ids[k]));
-                    }
-                }
-            }
+            out = self.leaf_hit(c, n, ray, b, skip);
         } else {
             let node = &self.nodes[c as usize];
             let (d, mask) = ray.slab4(node, b);
@@ -618,6 +687,15 @@ impl Ray {
         }
         #[cfg(not(target_arch = "x86_64"))]
         {
+            self.slab4_scalar(n, tmax)
+        }
+    }
+
+    /// Scalar [`Ray::slab4`] (the non-x86_64 path; compared with the SSE path in tests).
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+    #[inline(always)]
+    fn slab4_scalar(&self, n: &Node4, tmax: f32) -> ([f32; 4], u32) {
+        {
             let mut t0 = [0.0f32; 4];
             let mut t1 = [tmax; 4];
             for k in 0..3 {
@@ -639,31 +717,86 @@ impl Ray {
         }
     }
 
-    /// Möller–Trumbore: parameter `t > 0` of the hit with the triangle.
+    /// Möller–Trumbore on four triangles at once: per lane the parameter `t` and the
+    /// mask of lanes hit with `0 < t < tmax` (bit `l` for lane `l`). NaN (unused) lanes,
+    /// rays parallel to a triangle (`det == 0`) and misses fail the comparisons.
     #[inline(always)]
-    fn moller_trumbore(&self, tri: &Tri) -> Option<f32> {
-        let (o, d) = (self.o, self.d);
-        let p = cross32(d, tri.e2);
-        let det = dot32(tri.e1, p);
-        if det == 0.0 {
-            return None;
+    fn moller_trumbore4(&self, p: &Tri4, tmax: f32) -> ([f32; 4], u32) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::*;
+            // SAFETY: SSE is part of the x86_64 baseline; the loads read 16-byte aligned
+            // `[f32; 4]` rows of a `Tri4` (align 16, rows at multiples of 16 bytes).
+            unsafe {
+                let ld = |r: &[f32; 4]| _mm_load_ps(r.as_ptr());
+                let (dx, dy, dz) = (
+                    _mm_set1_ps(self.d[0]),
+                    _mm_set1_ps(self.d[1]),
+                    _mm_set1_ps(self.d[2]),
+                );
+                let (e1x, e1y, e1z) = (ld(&p.e1[0]), ld(&p.e1[1]), ld(&p.e1[2]));
+                let (e2x, e2y, e2z) = (ld(&p.e2[0]), ld(&p.e2[1]), ld(&p.e2[2]));
+                let mul = |a, b| _mm_mul_ps(a, b);
+                let sub = |a, b| _mm_sub_ps(a, b);
+                let add = |a, b| _mm_add_ps(a, b);
+                // pv = d x e2
+                let px = sub(mul(dy, e2z), mul(dz, e2y));
+                let py = sub(mul(dz, e2x), mul(dx, e2z));
+                let pz = sub(mul(dx, e2y), mul(dy, e2x));
+                let det = add(add(mul(e1x, px), mul(e1y, py)), mul(e1z, pz));
+                let inv = _mm_div_ps(_mm_set1_ps(1.0), det);
+                let sx = sub(_mm_set1_ps(self.o[0]), ld(&p.v0[0]));
+                let sy = sub(_mm_set1_ps(self.o[1]), ld(&p.v0[1]));
+                let sz = sub(_mm_set1_ps(self.o[2]), ld(&p.v0[2]));
+                let u = mul(add(add(mul(sx, px), mul(sy, py)), mul(sz, pz)), inv);
+                // q = s x e1
+                let qx = sub(mul(sy, e1z), mul(sz, e1y));
+                let qy = sub(mul(sz, e1x), mul(sx, e1z));
+                let qz = sub(mul(sx, e1y), mul(sy, e1x));
+                let v = mul(add(add(mul(dx, qx), mul(dy, qy)), mul(dz, qz)), inv);
+                let t = mul(add(add(mul(e2x, qx), mul(e2y, qy)), mul(e2z, qz)), inv);
+                let zero = _mm_setzero_ps();
+                let mut ok = _mm_cmpneq_ps(det, zero);
+                ok = _mm_and_ps(ok, _mm_cmpge_ps(u, zero));
+                ok = _mm_and_ps(ok, _mm_cmpge_ps(v, zero));
+                ok = _mm_and_ps(ok, _mm_cmple_ps(add(u, v), _mm_set1_ps(1.0)));
+                ok = _mm_and_ps(ok, _mm_cmpgt_ps(t, zero));
+                ok = _mm_and_ps(ok, _mm_cmplt_ps(t, _mm_set1_ps(tmax)));
+                let mut out = [0.0f32; 4];
+                _mm_storeu_ps(out.as_mut_ptr(), t);
+                (out, _mm_movemask_ps(ok) as u32)
+            }
         }
-        let inv = 1.0 / det;
-        let s = [o[0] - tri.v0[0], o[1] - tri.v0[1], o[2] - tri.v0[2]];
-        let u = dot32(s, p) * inv;
-        if !(0.0..=1.0).contains(&u) {
-            return None;
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            self.moller_trumbore4_scalar(p, tmax)
         }
-        let q = cross32(s, tri.e1);
-        let v = dot32(d, q) * inv;
-        if !(v >= 0.0 && u + v <= 1.0) {
-            return None;
-        }
-        let t = dot32(tri.e2, q) * inv;
-        if t > 0.0 && t.is_finite() {
-            Some(t)
-        } else {
-            None
+    }
+
+    /// Scalar [`Ray::moller_trumbore4`] (the non-x86_64 path; compared with SSE in tests).
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+    #[inline(always)]
+    fn moller_trumbore4_scalar(&self, p: &Tri4, tmax: f32) -> ([f32; 4], u32) {
+        {
+            let (o, d) = (self.o, self.d);
+            let mut t = [0.0f32; 4];
+            let mut mask = 0;
+            for l in 0..4 {
+                let e1 = [p.e1[0][l], p.e1[1][l], p.e1[2][l]];
+                let e2 = [p.e2[0][l], p.e2[1][l], p.e2[2][l]];
+                let pv = cross32(d, e2);
+                let det = dot32(e1, pv);
+                let inv = 1.0 / det;
+                let s = [o[0] - p.v0[0][l], o[1] - p.v0[1][l], o[2] - p.v0[2][l]];
+                let u = dot32(s, pv) * inv;
+                let q = cross32(s, e1);
+                let v = dot32(d, q) * inv;
+                t[l] = dot32(e2, q) * inv;
+                if det != 0.0 && u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t[l] > 0.0 && t[l] < tmax {
+                    mask |= 1 << l;
+                }
+            }
+            (t, mask)
         }
     }
 }
@@ -760,7 +893,7 @@ fn best_split(
             if nl == 0 || nr == 0 {
                 continue;
             }
-            let cost = la[k - 1] * nl as f32 + acc.half_area() * nr as f32;
+            let cost = la[k - 1] * nl.div_ceil(4) as f32 + acc.half_area() * nr.div_ceil(4) as f32;
             if best.is_none_or(|b| cost < b.2) {
                 best = Some((axis, k, cost));
             }
@@ -779,4 +912,62 @@ fn partition(s: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
         }
     }
     m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn simd_and_scalar_kernels_agree() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut g = |a: f32| rng.gen_range(-a..a);
+        let (mut box_hits, mut tri_hits) = (0, 0);
+        for _ in 0..2000 {
+            let ray = Ray::new([g(1.0), g(1.0), g(1.0)], [g(1.0), g(1.0), g(1.0)]);
+            let mut n = Node4::EMPTY;
+            for slot in 0..3 {
+                let c = [g(1.0), g(1.0), g(1.0)];
+                let h = [g(0.5).abs(), g(0.5).abs(), g(0.5).abs()];
+                let b = Node {
+                    lo: [c[0] - h[0], c[1] - h[1], c[2] - h[2]],
+                    first: 0,
+                    hi: [c[0] + h[0], c[1] + h[1], c[2] + h[2]],
+                    count: 1,
+                };
+                n.set(slot, &b, 0, 1);
+            }
+            let (da, ma) = ray.slab4(&n, 2.0);
+            let (db, mb) = ray.slab4_scalar(&n, 2.0);
+            assert_eq!(ma, mb);
+            assert_eq!(ma & 8, 0, "the empty slot is never hit");
+            box_hits += ma.count_ones();
+            for s in 0..4 {
+                if ma & (1 << s) != 0 {
+                    assert!((da[s] - db[s]).abs() <= 1e-6 * (1.0 + da[s].abs()));
+                }
+            }
+            let tris: Vec<Tri> = (0..3)
+                .map(|_| Tri {
+                    v0: [g(1.0), g(1.0), g(1.0)],
+                    e1: [g(1.0), g(1.0), g(1.0)],
+                    e2: [g(1.0), g(1.0), g(1.0)],
+                })
+                .collect();
+            let p = Tri4::pack(&tris);
+            let (ta, ma) = ray.moller_trumbore4(&p, 10.0);
+            let (tb, mb) = ray.moller_trumbore4_scalar(&p, 10.0);
+            assert_eq!(ma & 8, 0, "the NaN lane is never hit");
+            // lanes may differ only on razor-edge cases of rounding
+            for l in 0..3 {
+                if (ma ^ mb) & (1 << l) == 0 && ma & (1 << l) != 0 {
+                    assert!((ta[l] - tb[l]).abs() <= 1e-4 * (1.0 + ta[l].abs()));
+                }
+            }
+            assert!((ma ^ mb).count_ones() <= 1);
+            tri_hits += ma.count_ones();
+        }
+        assert!(box_hits > 200 && tri_hits > 50, "{box_hits} {tri_hits}");
+    }
 }
