@@ -1,12 +1,13 @@
-//! Per-face SDF of one mesh: `cargo run --release -p sdf --example sdf -- MESH.off OUT.txt
-//! [--rays N] [--cone DEGREES] [--threads N]`.
+//! Per-face (or per-vertex) SDF of one mesh: `cargo run --release -p sdf --example sdf --
+//! MESH.off OUT.txt [--rays N] [--cone DEGREES] [--threads N] [--vertex]`.
 //!
-//! Writes one raw SDF value per face (mesh units, `%.17g`-like shortest round-trip), `-1`
-//! for faces none of whose rays counted (CGAL's marker, so the file compares directly with
-//! CGAL's `ID.sdf_raw.txt`). Prints one tab-separated line to stdout:
-//! `faces rays wall_s cpu_s mrays_per_s missed`, timing only `face_sdf` (BVH build
-//! included, file reading excluded); `cpu_s` is process CPU time
-//! (`CLOCK_PROCESS_CPUTIME_ID`, all threads) and `mrays_per_s = faces * rays / wall_s / 1e6`.
+//! Writes one raw SDF value per face (per vertex with `--vertex`; mesh units, shortest
+//! round-trip decimal), `-1` for elements none of whose rays counted (CGAL's marker, so the
+//! face file compares directly with CGAL's `ID.sdf_raw.txt`). Prints one tab-separated
+//! line to stdout: `elements rays wall_s cpu_s mrays_per_s missed`, timing only
+//! `face_sdf` / `vertex_sdf` (BVH build included, file reading excluded); `cpu_s` is
+//! process CPU time (`CLOCK_PROCESS_CPUTIME_ID`, all threads) and
+//! `mrays_per_s = elements * rays / wall_s / 1e6`.
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -29,6 +30,7 @@ fn run() -> Result<(), String> {
     let mut pos = Vec::new();
     let mut params = sdf::SdfParams::default();
     let mut threads = 0usize;
+    let mut per_vertex = false;
     let mut i = 0;
     while i < args.len() {
         let val = |i: usize| args.get(i + 1).ok_or(format!("{} needs a value", args[i]));
@@ -38,6 +40,11 @@ fn run() -> Result<(), String> {
                 params.cone_angle_deg = val(i)?.parse().map_err(|e| format!("--cone: {e}"))?
             }
             "--threads" => threads = val(i)?.parse().map_err(|e| format!("--threads: {e}"))?,
+            "--vertex" => {
+                per_vertex = true;
+                i += 1;
+                continue;
+            }
             a => {
                 pos.push(a.to_string());
                 i += 1;
@@ -57,10 +64,16 @@ fn run() -> Result<(), String> {
     }
     let mesh = mesh_io::read(std::path::Path::new(&pos[0])).map_err(|e| e.to_string())?;
     let (w0, c0) = (std::time::Instant::now(), cpu_seconds());
-    let s = sdf::face_sdf(&mesh, &params).map_err(|e| e.to_string())?;
+    let (raw, missed) = if per_vertex {
+        let s = sdf::vertex_sdf(&mesh, &params).map_err(|e| e.to_string())?;
+        (s.raw, s.missed)
+    } else {
+        let s = sdf::face_sdf(&mesh, &params).map_err(|e| e.to_string())?;
+        (s.raw, s.missed)
+    };
     let (wall, cpu) = (w0.elapsed().as_secs_f64(), cpu_seconds() - c0);
-    let mut out = String::with_capacity(s.raw.len() * 20);
-    for (x, m) in s.raw.iter().zip(&s.missed) {
+    let mut out = String::with_capacity(raw.len() * 20);
+    for (x, m) in raw.iter().zip(&missed) {
         if *m {
             out.push_str("-1\n");
         } else {
@@ -70,13 +83,14 @@ fn run() -> Result<(), String> {
     std::fs::File::create(&pos[1])
         .and_then(|mut f| f.write_all(out.as_bytes()))
         .map_err(|e| format!("{}: {e}", pos[1]))?;
-    let rays = mesh.triangles.len() * params.rays;
+    let n_missed = missed.iter().filter(|m| **m).count();
+    let rays = raw.len() * params.rays;
     println!(
         "{}\t{}\t{wall:.6}\t{cpu:.6}\t{:.3}\t{}",
-        mesh.triangles.len(),
+        raw.len(),
         params.rays,
         rays as f64 / wall / 1e6,
-        s.n_missed()
+        n_missed
     );
     Ok(())
 }
