@@ -383,12 +383,10 @@ struct Supernodes {
     rows: Vec<usize>,
     /// `fwd[i]`: original index of permuted row `i`.
     fwd: Vec<usize>,
-    /// Row-major `n x b` work block (the right-hand sides interleaved).
-    x: Vec<f64>,
 }
 
 impl Supernodes {
-    fn new(symbolic: &SymbolicCholesky<u32>, b: usize) -> Option<Self> {
+    fn new(symbolic: &SymbolicCholesky<u32>) -> Option<Self> {
         let SymbolicCholeskyRaw::Supernodal(sn) = symbolic.raw() else {
             return None;
         };
@@ -421,16 +419,15 @@ impl Supernodes {
             val_ptr,
             rows,
             fwd,
-            x: vec![0.0; n * b],
         })
     }
 
-    /// Solves `G G^T y = x` in place for the `B` interleaved right-hand sides in
-    /// `self.x` (row-major): a column-oriented forward sweep over the supernodes, then
-    /// the transposed sweep backwards, one pass over the factor each, with the `B`
+    /// Solves `G G^T y = x` in place for the `B` interleaved right-hand sides `x` (one
+    /// `[f64; B]` per row): a column-oriented forward sweep over the supernodes, then the
+    /// transposed sweep backwards, one pass over the factor each, with the `B`
     /// right-hand sides updated together.
-    fn sweep<const B: usize>(&mut self, values: &[f64]) {
-        let x = &mut self.x;
+    #[inline(always)]
+    fn sweep<const B: usize>(&self, values: &[f64], x: &mut [[f64; B]]) {
         let ns = self.begin.len() - 1;
         for s in 0..ns {
             let (c0, w) = (self.begin[s], self.begin[s + 1] - self.begin[s]);
@@ -440,19 +437,19 @@ impl Supernodes {
             for jj in 0..w {
                 let col = &blk[jj * ld..(jj + 1) * ld];
                 let d = 1.0 / col[jj];
-                let mut xj = [0.0; B];
-                xj.copy_from_slice(&x[(c0 + jj) * B..(c0 + jj + 1) * B]);
-                xj.iter_mut().for_each(|v| *v *= d);
-                x[(c0 + jj) * B..(c0 + jj + 1) * B].copy_from_slice(&xj);
-                for ii in jj + 1..w {
-                    let l = col[ii];
-                    let t = &mut x[(c0 + ii) * B..(c0 + ii + 1) * B];
+                let mut xj = x[c0 + jj];
+                for v in &mut xj {
+                    *v *= d;
+                }
+                x[c0 + jj] = xj;
+                let (diag_part, below) = col.split_at(w);
+                for (t, &l) in x[c0 + jj + 1..c0 + w].iter_mut().zip(&diag_part[jj + 1..]) {
                     for r in 0..B {
                         t[r] -= l * xj[r];
                     }
                 }
-                for (&i, &l) in pat.iter().zip(&col[w..]) {
-                    let t = &mut x[i * B..(i + 1) * B];
+                for (&i, &l) in pat.iter().zip(below) {
+                    let t = &mut x[i];
                     for r in 0..B {
                         t[r] -= l * xj[r];
                     }
@@ -466,40 +463,63 @@ impl Supernodes {
             let blk = &values[self.val_ptr[s]..self.val_ptr[s + 1]];
             for jj in (0..w).rev() {
                 let col = &blk[jj * ld..(jj + 1) * ld];
-                let mut acc = [0.0; B];
-                acc.copy_from_slice(&x[(c0 + jj) * B..(c0 + jj + 1) * B]);
-                for (&i, &l) in pat.iter().zip(&col[w..]) {
-                    let t = &x[i * B..(i + 1) * B];
+                let (diag_part, below) = col.split_at(w);
+                let mut acc = x[c0 + jj];
+                for (&i, &l) in pat.iter().zip(below) {
+                    let t = &x[i];
                     for r in 0..B {
                         acc[r] -= l * t[r];
                     }
                 }
-                for ii in jj + 1..w {
-                    let l = col[ii];
-                    let t = &x[(c0 + ii) * B..(c0 + ii + 1) * B];
+                for (t, &l) in x[c0 + jj + 1..c0 + w].iter().zip(&diag_part[jj + 1..]) {
                     for r in 0..B {
                         acc[r] -= l * t[r];
                     }
                 }
-                let d = 1.0 / col[jj];
-                acc.iter_mut().for_each(|v| *v *= d);
-                x[(c0 + jj) * B..(c0 + jj + 1) * B].copy_from_slice(&acc);
+                let d = 1.0 / diag_part[jj];
+                for v in &mut acc {
+                    *v *= d;
+                }
+                x[c0 + jj] = acc;
             }
         }
     }
 
+    /// [`Self::sweep`] compiled with AVX2 (4-wide vectors for the `B` right-hand sides).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sweep_avx2<const B: usize>(&self, values: &[f64], x: &mut [[f64; B]]) {
+        self.sweep::<B>(values, x)
+    }
+
+    /// [`Self::sweep`] with AVX2 when the CPU has it (same operations in the same order,
+    /// hence bit-identical results), the baseline instruction set otherwise.
+    fn sweep_dispatch<const B: usize>(&self, values: &[f64], x: &mut [[f64; B]]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 support was just checked.
+            unsafe { self.sweep_avx2::<B>(values, x) };
+            return;
+        }
+        self.sweep::<B>(values, x)
+    }
+
     /// `rhs <- (L + sI)^{-1} rhs` for the `B` columns of the column-major `rhs`.
-    fn solve<const B: usize>(&mut self, values: &[f64], rhs: &mut [f64]) {
+    fn solve<const B: usize>(&self, values: &[f64], rhs: &mut [f64]) {
         let n = self.fwd.len();
-        for (i, &f) in self.fwd.iter().enumerate() {
+        let mut x = vec![[0.0f64; B]; n];
+        for (xi, &f) in x.iter_mut().zip(&self.fwd) {
             for r in 0..B {
-                self.x[i * B + r] = rhs[r * n + f];
+                xi[r] = rhs[r * n + f];
             }
         }
-        self.sweep::<B>(values);
-        for (i, &f) in self.fwd.iter().enumerate() {
+        self.sweep_dispatch::<B>(values, &mut x);
+        for (xi, &f) in x.iter().zip(&self.fwd) {
             for r in 0..B {
-                rhs[r * n + f] = self.x[i * B + r];
+                rhs[r * n + f] = xi[r];
             }
         }
     }
@@ -541,7 +561,7 @@ impl Factor {
         let buf =
             MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(b, par)).map_err(oom)?;
         let supernodes = if (2..=8).contains(&b) {
-            Supernodes::new(&symbolic, b)
+            Supernodes::new(&symbolic)
         } else {
             None
         };
@@ -556,10 +576,11 @@ impl Factor {
     /// `rhs <- (L + sI)^{-1} rhs` for the column-major `n x b` block `rhs`. A supernodal
     /// factor with `2 <= b <= 8` uses [`Supernodes`]' interleaved kernel, otherwise faer's
     /// solve. Measured on mesh 317 (one thread, shared machine): 4 right-hand sides in
-    /// 4.5-7.5 ms with the interleaved kernel against 7-11 ms with faer's solve; for one
-    /// right-hand side faer's solve is as fast or faster.
+    /// 4.5-7.5 ms with the interleaved kernel (before its AVX2 build, which cut another
+    /// 32% of its instructions on mesh 21 under callgrind) against 7-11 ms with faer's
+    /// solve; for one right-hand side faer's solve is as fast or faster.
     fn solve(&mut self, rhs: &mut [f64], b: usize, par: Par) {
-        if let Some(sn) = &mut self.supernodes {
+        if let Some(sn) = &self.supernodes {
             let v = &self.values;
             match b {
                 2 => return sn.solve::<2>(v, rhs),
@@ -918,6 +939,16 @@ mod tests {
             let rhs: Vec<f64> = (0..n * b).map(|_| rng.next_f64()).collect();
             let mut x = rhs.clone();
             f.solve(&mut x, b, Par::Seq);
+            if let (Some(sn), 4) = (&f.supernodes, b) {
+                // the baseline and the dispatched (AVX2 when available) sweeps agree bitwise
+                let x0: Vec<[f64; 4]> = (0..n)
+                    .map(|i| [rhs[i], rhs[n + i], rhs[2 * n + i], rhs[3 * n + i]])
+                    .collect();
+                let (mut xa, mut xb) = (x0.clone(), x0);
+                sn.sweep::<4>(&f.values, &mut xa);
+                sn.sweep_dispatch::<4>(&f.values, &mut xb);
+                assert_eq!(xa, xb);
+            }
             for c in 0..b {
                 let xc = &x[c * n..(c + 1) * n];
                 let ax = l.matvec_unchecked(xc);
