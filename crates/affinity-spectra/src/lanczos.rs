@@ -510,12 +510,12 @@ impl Supernodes {
     /// `rhs <- (L + sI)^{-1} rhs` for the `B` columns of the column-major `rhs`.
     fn solve<const B: usize>(&self, values: &[f64], rhs: &mut [f64]) {
         let n = self.fwd.len();
-        let mut x = vec![[0.0f64; B]; n];
-        for (xi, &f) in x.iter_mut().zip(&self.fwd) {
-            for r in 0..B {
-                xi[r] = rhs[r * n + f];
-            }
-        }
+        // gather in the factor's order without zero-filling first
+        let mut x: Vec<[f64; B]> = self
+            .fwd
+            .iter()
+            .map(|&f| std::array::from_fn(|r| rhs[r * n + f]))
+            .collect();
         self.sweep_dispatch::<B>(values, &mut x);
         for (xi, &f) in x.iter().zip(&self.fwd) {
             for r in 0..B {
