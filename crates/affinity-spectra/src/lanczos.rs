@@ -21,9 +21,15 @@
 //! converged when `||C y|| <= tol * theta`. Blocks handle repeated eigenvalues (up to the
 //! block size) and make each Cholesky solve work on several right-hand sides at once.
 //!
-//! Small problems (n <= 400) use a dense eigendecomposition of `L + alpha P_c` where `P_c`
-//! projects onto the component indicators and `alpha > ||L||` moves the trivial
-//! eigenvalues above the spectrum.
+//! Solves: for supernodal factors and 2 to 8 right-hand sides, an own kernel sweeps each
+//! supernode column once with the right-hand sides interleaved (`[f64; b]` per row, AVX2
+//! when available), which was about twice as fast as faer's multi-right-hand-side solve
+//! on mesh 317; otherwise faer's solve.
+//!
+//! Small problems (n <= 400, or fewer non-trivial dimensions than the Lanczos basis
+//! needs) use a dense eigendecomposition of `L + alpha P_c` where `P_c` projects onto the
+//! component indicators and `alpha > ||L||` moves the trivial eigenvalues above the
+//! spectrum.
 
 use crate::error::Error;
 use crate::symcsr::SymCsr;

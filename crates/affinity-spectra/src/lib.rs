@@ -4,7 +4,7 @@
 //! One operation per module:
 //! - [`symcsr`]: the sparse symmetric matrix type [`SymCsr`] (CSR, full pattern), its
 //!   product with a vector and its Matrix Market text form.
-//! - [`despike`]: two passes of a one-ring median filter removing isolated curvature
+//! - [`despike`](mod@despike): two passes of a one-ring median filter removing isolated curvature
 //!   spikes ([`despike()`]).
 //! - [`normalize`]: scale-free curvature for the Gaussian weights
 //!   ([`normalize_curvature`]).

@@ -4,9 +4,9 @@
 //! Triangulated 2-Manifolds"), plus analytic test shapes.
 //!
 //! One operation per module:
-//! - [`cotmatrix`]: symmetric cotangent edge weights `w_ij = (cot a_ij + cot b_ij) / 2`.
+//! - [`cotmatrix`](mod@cotmatrix): symmetric cotangent edge weights `w_ij = (cot a_ij + cot b_ij) / 2`.
 //! - [`massmatrix`]: mixed Voronoi area `A_i` of every vertex.
-//! - [`mean_curvature`]: `H_i = -(L X)_i . N_i / 2` with
+//! - [`mean_curvature`](mod@mean_curvature): `H_i = -(L X)_i . N_i / 2` with
 //!   `(L X)_i = 1/(2 A_i) sum_j (cot a_ij + cot b_ij)(X_j - X_i)`.
 //! - [`boundary`]: which vertices lie on a boundary edge.
 //! - [`shapes`]: icosphere, open cylinder, torus and plane grid generators.

@@ -1,7 +1,7 @@
 //! Analytic test surfaces, triangulated: icosphere, open cylinder, torus, plane grid.
 //!
 //! All closed or open surfaces are oriented with outward normals (right-hand rule on the
-//! stored vertex order), so [`crate::mean_curvature`] is positive on their convex parts.
+//! stored vertex order), so [`crate::mean_curvature()`] is positive on their convex parts.
 //! Shapes are meant for tests and benches of this and other crates.
 
 use crate::vec3::{cross, dot, sub};
