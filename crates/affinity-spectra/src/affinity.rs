@@ -8,7 +8,7 @@
 //! `a_j = |N_tri(X_j)| / mean_k |N_tri(X_k)|` (the total area of the triangles around
 //! `X_j`, [`mesh_io::vertex_areas`], divided by its mean so the weights are scale-free),
 //! `#N(X_i)` the number of neighbours of `X_i`, and `h = normalize_curvature(despike(H))`
-//! (two one-ring median passes, [`crate::despike()`], then percentile scaling and clipping to
+//! (two selective one-ring median passes on spikes only, [`crate::despike()`], then percentile scaling and clipping to
 //! `[-1, 1]`, [`crate::normalize_curvature`]).
 //!
 //! The paper's `w_ij` is not symmetric (`a_j / #N(X_i) != a_i / #N(X_j)`) although it

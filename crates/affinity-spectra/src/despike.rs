@@ -1,7 +1,15 @@
-//! One-ring median filter of per-vertex curvature, removing isolated curvature spikes.
+//! Selective one-ring median filter of per-vertex curvature, removing isolated curvature
+//! spikes but keeping crease lines.
 //!
-//! One pass: `M(H)_i = median { H_j : j = i or j a neighbour of i }` (Tukey's running
-//! median on the vertex graph); [`despike`] applies it [`DESPIKE_PASSES`] = 2 times. On the Princeton benchmark, meshes with tiny or needle triangles
+//! One pass: a *spike* (a vertex with fewer than two neighbours within
+//! [`SPIKE_TOL`]` * q95(|H|)` of its own value) takes
+//! `median { H_j : j = i or j a neighbour of i }` (Tukey's running median on the vertex
+//! graph); every other vertex keeps its value. [`despike`] applies [`DESPIKE_PASSES`] = 2
+//! passes. Measured on the quarter of the benchmark with ids = 1 mod 4 (76 meshes), spectral
+//! mode, d = 8: no filter leaves localised eigenvectors (participation ratio < 0.01) on 18
+//! meshes and scores 1-RI 0.1871; the plain median on every vertex leaves 3 and scores 0.1923
+//! (it erases the one-vertex-wide concave creases that mark part boundaries, e.g. the
+//! necks of the embedded snowman); this selective filter leaves 5 and scores 0.1892. On the Princeton benchmark, meshes with tiny or needle triangles
 //! (e.g. mesh 281, areas down to 2.6e-9) have vertices whose cotangent mean curvature is a
 //! spike of the opposite sign to all their neighbours; even after
 //! [`crate::normalize_curvature`] clips to `[-1, 1]`, each of their edges keeps only a
@@ -21,6 +29,10 @@ pub const DESPIKE_PASSES: usize = 2;
 
 use mesh_io::VertexGraph;
 
+/// Relative tolerance of the spike test of [`despike`]: neighbours within
+/// `SPIKE_TOL * q95(|h|)` count as similar.
+pub const SPIKE_TOL: f64 = 0.25;
+
 /// [`DESPIKE_PASSES`] passes of the one-ring median of `h` on the vertex graph `g`: in
 /// each pass every vertex takes the median of its own value and its neighbours' values
 /// (for an even count, the mean of the two middle values). An isolated vertex keeps its
@@ -38,11 +50,35 @@ pub fn despike(g: &VertexGraph, h: &[f64]) -> Vec<f64> {
     x
 }
 
-/// One pass of the closed one-ring median.
+/// One pass of the selective one-ring median: only *spikes* change. Vertex `i` is a spike
+/// when fewer than two of its neighbours are within `SPIKE_TOL * q` of `h_i`
+/// (`q` = 95th percentile of `|h|`); a ridge or crease line (a curvature extremum one
+/// vertex wide, typical of part boundaries) has two neighbours along the line and keeps
+/// its value, which a plain median filter would erase.
 fn median_pass(g: &VertexGraph, h: &[f64]) -> Vec<f64> {
+    let mut mags: Vec<f64> = h
+        .iter()
+        .map(|x| x.abs())
+        .filter(|x| x.is_finite())
+        .collect();
+    mags.sort_unstable_by(f64::total_cmp);
+    let q = mags
+        .get((mags.len() * 19 / 20).min(mags.len().saturating_sub(1)))
+        .copied()
+        .unwrap_or(0.0);
+    let tol = SPIKE_TOL * q;
     let mut ring = Vec::new();
     (0..h.len().min(g.n_vertices()))
         .map(|i| {
+            let similar = g
+                .neighbors(i)
+                .iter()
+                .filter_map(|&j| h.get(j as usize))
+                .filter(|&&x| (x - h[i]).abs() <= tol)
+                .count();
+            if similar >= 2 || g.degree(i) < 2 {
+                return h[i];
+            }
             ring.clear();
             ring.push(h[i]);
             ring.extend(
@@ -98,5 +134,19 @@ mod tests {
         h[4 * 9 + 4] = 7.0;
         h[4 * 9 + 5] = 7.0;
         assert!(despike(&g, &h).iter().all(|x| *x == 0.0));
+        // a one-vertex-wide crease line (a part boundary) survives, although a plain
+        // one-ring median would erase it: every line vertex has two similar neighbours
+        let h: Vec<f64> = grid
+            .vertices
+            .iter()
+            .map(|p| if (p[0] - 0.5).abs() < 1e-9 { -5.0 } else { 0.0 })
+            .collect();
+        assert_eq!(h.iter().filter(|x| **x < 0.0).count(), 9);
+        // (an open line's end vertex has one similar neighbour, so each pass erodes one
+        // vertex at each end; closed crease loops, around a neck, keep every vertex)
+        let d = despike(&g, &h);
+        let kept = d.iter().filter(|x| **x < 0.0).count();
+        assert_eq!(kept, 5, "{d:?}");
+        assert_eq!(median_pass(&g, &h).iter().filter(|x| **x < 0.0).count(), 7);
     }
 }

@@ -58,7 +58,7 @@ pub struct Params {
     pub feature: Feature,
     /// Number of parts K (default: 4, or the embedded mesh's 3).
     pub k: Option<usize>,
-    /// Spectral channels d (default 6; at most `eigs`).
+    /// Spectral channels d (default 8; at most `eigs`).
     pub d: Option<usize>,
     /// Eigenpairs computed (k of the paper), default 15.
     pub eigs: usize,
@@ -70,8 +70,9 @@ pub struct Params {
     pub cone: f64,
     /// Exponent p of phi(t) = t^p, in (0, 2], default 0.8.
     pub p: f64,
-    /// Length regulariser alpha, default 10.
-    pub alpha: f64,
+    /// Length regulariser alpha (default: 10 spectral, 1 sdf; J is not scale-free, and the
+    /// SDF channel lives in [0, 1] where the eigenvectors live in [-1, 1] with tiny steps).
+    pub alpha: Option<f64>,
     /// Smooth regulariser beta (0: piecewise constant), default 0.
     pub beta: f64,
     /// sigma of the boundary weights (4.15), in units of the mean squared neighbour
@@ -96,7 +97,9 @@ pub struct Params {
     /// Seed vertices for `method = seeded`, one per part.
     pub seeds: Vec<usize>,
     /// Clean-up, default area.
-    pub cleanup: Cleanup,
+    /// (default: area for spectral, k for sdf: the 1-D clusters of the SDF fall apart
+    /// into many pieces, and merging down to K keeps the count honest).
+    pub cleanup: Option<Cleanup>,
     /// Minimum piece area as a fraction of the surface, default 0.01.
     pub min_area: f64,
 }
@@ -112,7 +115,7 @@ impl Default for Params {
             rays: 30,
             cone: 120.0,
             p: 0.8,
-            alpha: 10.0,
+            alpha: None,
             beta: 0.0,
             sigma: 10.0,
             tol: 1e-4,
@@ -124,7 +127,7 @@ impl Default for Params {
             restarts: 10,
             seed: 1,
             seeds: Vec::new(),
-            cleanup: Cleanup::Area,
+            cleanup: None,
             min_area: 0.01,
         }
     }
@@ -133,7 +136,7 @@ impl Default for Params {
 /// Default K for a mesh file when none is given.
 pub const DEFAULT_K: usize = 4;
 /// Default spectral channel count.
-pub const DEFAULT_D: usize = 6;
+pub const DEFAULT_D: usize = 8;
 
 impl Params {
     /// The clustering method in force.
@@ -141,6 +144,22 @@ impl Params {
         self.method.unwrap_or(match self.feature {
             Feature::Spectral => Method::Kmeans,
             Feature::Sdf => Method::Dp,
+        })
+    }
+
+    /// The length regulariser in force.
+    pub fn alpha(&self) -> f64 {
+        self.alpha.unwrap_or(match self.feature {
+            Feature::Spectral => 10.0,
+            Feature::Sdf => 1.0,
+        })
+    }
+
+    /// The clean-up in force.
+    pub fn cleanup(&self) -> Cleanup {
+        self.cleanup.unwrap_or(match self.feature {
+            Feature::Spectral => Cleanup::Area,
+            Feature::Sdf => Cleanup::K,
         })
     }
 
@@ -165,7 +184,7 @@ impl Params {
             ("affinity-sigma", self.affinity_sigma),
             ("cone", self.cone),
             ("p", self.p),
-            ("alpha", self.alpha),
+            ("alpha", self.alpha()),
             ("beta", self.beta),
             ("sigma", self.sigma),
             ("tol", self.tol),
@@ -213,7 +232,7 @@ impl Params {
         if !(self.p > 0.0 && self.p <= 2.0) {
             return Err(format!("--p must be in (0, 2], got {}", self.p));
         }
-        if self.alpha < 0.0 || self.beta < 0.0 {
+        if self.alpha() < 0.0 || self.beta < 0.0 {
             return Err("--alpha and --beta must be >= 0".into());
         }
         if self.sigma <= 0.0 {
@@ -254,7 +273,7 @@ impl Params {
         };
         smcmr_solve::SolveParams {
             p: self.p,
-            alpha: self.alpha,
+            alpha: self.alpha(),
             beta: self.beta,
             sigma: self.sigma,
             tol: self.tol,

@@ -80,7 +80,7 @@ pub fn affinity(
 ) -> Result<Artifact, String> {
     let key = StageKey {
         stage: "affinity",
-        version: 1,
+        version: 2,
         params: json!({ "sigma": sigma }),
         inputs: vec![m.digest.clone(), h.header.digest.clone()],
     };
@@ -277,7 +277,7 @@ pub fn labels(
     k: usize,
     p: &Params,
 ) -> Result<Artifact, String> {
-    let params = json!({ "cleanup": p.cleanup, "min_area": p.min_area, "k": k });
+    let params = json!({ "cleanup": p.cleanup(), "min_area": p.min_area, "k": k });
     let key = StageKey {
         stage: "labels",
         version: 2,
@@ -298,7 +298,7 @@ pub fn labels(
         // per input face (polygons of the file), then the clean-up on those
         let faces = cluster::face_labels(&m.mesh, &vl.labels, &ch, &centroids)
             .map_err(|e| format!("{}: {e}", m.name))?;
-        let faces = match p.cleanup {
+        let faces = match p.cleanup() {
             Cleanup::None => faces,
             Cleanup::Area => cluster::cleanup(&m.mesh, &faces, p.min_area, None)
                 .map_err(|e| format!("{}: {e}", m.name))?,

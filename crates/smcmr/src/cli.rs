@@ -209,7 +209,7 @@ struct ParamArgs {
     /// Number of parts K [default: 4; 3 for the embedded mesh].
     #[arg(short)]
     k: Option<usize>,
-    /// Spectral channels d (eigenvectors used by step 1) [default: 6].
+    /// Spectral channels d (eigenvectors used by step 1) [default: 8].
     #[arg(short)]
     d: Option<usize>,
     /// Eigenpairs computed.
@@ -227,9 +227,9 @@ struct ParamArgs {
     /// Exponent p of phi(t) = t^p, in (0, 2] (p < 1 induces sparse gradients).
     #[arg(long, default_value_t = 0.8)]
     p: f64,
-    /// Length regulariser alpha.
-    #[arg(long, default_value_t = 10.0)]
-    alpha: f64,
+    /// Length regulariser alpha [default: 10 for spectral, 1 for sdf].
+    #[arg(long)]
+    alpha: Option<f64>,
     /// Smooth regulariser beta (0: piecewise constant; >0: adaptive beta(x)).
     #[arg(long, default_value_t = 0.0)]
     beta: f64,
@@ -263,9 +263,9 @@ struct ParamArgs {
     /// Seed vertices for --method seeded, one per part (comma-separated).
     #[arg(long, value_delimiter = ',')]
     seeds: Vec<usize>,
-    /// Clean-up: none (raw clusters), area (merge pieces under --min-area), k (then merge down to K).
-    #[arg(long, value_enum, default_value = "area")]
-    cleanup: CleanupArg,
+    /// Clean-up: none (raw clusters), area (merge pieces under --min-area), k (then merge down to K) [default: area for spectral, k for sdf].
+    #[arg(long, value_enum)]
+    cleanup: Option<CleanupArg>,
     /// Minimum piece area for the clean-up, fraction of the surface area.
     #[arg(long, default_value_t = 0.01)]
     min_area: f64,
@@ -305,11 +305,11 @@ impl ParamArgs {
             restarts: self.restarts,
             seed: self.seed,
             seeds: self.seeds.clone(),
-            cleanup: match self.cleanup {
+            cleanup: self.cleanup.map(|c| match c {
                 CleanupArg::None => Cleanup::None,
                 CleanupArg::Area => Cleanup::Area,
                 CleanupArg::K => Cleanup::K,
-            },
+            }),
             min_area: self.min_area,
         };
         p.validate()?;
