@@ -105,7 +105,7 @@ pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String, Str
     let mut md = format!("# {label}\n\n| category | meshes | segments | 1-RI | HD | Rm | Rf | GCE | LCE | CD |\n|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &cats {
         let sel: Vec<&Row> = rows.iter().filter(|r| &r.category == c).collect();
-        let sc: Vec<evaluate::Scores> = sel.iter().filter_map(|r| r.scores.clone()).collect();
+        let sc: Vec<evaluate::Scores> = sel.iter().filter_map(|r| r.scores).collect();
         let s = (!sc.is_empty()).then(|| evaluate::mean_scores(&sc));
         let segs = sel.iter().map(|r| r.segments as f64).sum::<f64>() / sel.len() as f64;
         pc.push_str(&format!(
@@ -119,7 +119,7 @@ pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String, Str
             fmt_opt(s.as_ref()).replace('\t', " | ")
         ));
     }
-    let sc: Vec<evaluate::Scores> = rows.iter().filter_map(|r| r.scores.clone()).collect();
+    let sc: Vec<evaluate::Scores> = rows.iter().filter_map(|r| r.scores).collect();
     let all = (!sc.is_empty()).then(|| evaluate::mean_scores(&sc));
     let segs = rows.iter().map(|r| r.segments as f64).sum::<f64>() / rows.len().max(1) as f64;
     let kmean = rows.iter().map(|r| r.k as f64).sum::<f64>() / rows.len().max(1) as f64;
