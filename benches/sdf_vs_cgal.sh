@@ -6,7 +6,7 @@
 #   RAYS default 25 (CGAL's default), IDS default: 1 21 41 61 81 101 121 141 281 317
 # needs: libcgal-dev libgmp-dev libmpfr-dev libboost-dev (CGAL program, built once to
 #        $CGAL_BIN, default /tmp/cgal_sdf_bin), python3 with numpy, the PSB
-#        (SMCMR_PSB or /work/shared/psb/unpack).
+#        (SMCMR_PSB or ../shared/psb/unpack beside the repo).
 # Per mesh it prints: faces, Pearson r of raw per-face SDF (faces both sides hit),
 # max relative difference, CGAL and our SDF CPU seconds and wall seconds (BVH /
 # AABB-tree build included, file reading excluded), CPU and wall ratios CGAL / ours,
@@ -18,13 +18,13 @@ ROOT=$(cd "$(dirname "$0")/.." && pwd)
 RAYS=${1:-25}
 [ $# -gt 0 ] && shift
 IDS=${*:-1 21 41 61 81 101 121 141 281 317}
-PSB=${SMCMR_PSB:-$(/work/shared/psb/unpack)}
+PSB=${SMCMR_PSB:-$("$ROOT/../shared/psb/unpack" "$ROOT/target/psb")}
 CGAL_BIN=${CGAL_BIN:-/tmp/cgal_sdf_bin}
 OUT=${OUT:-/tmp/sdf_vs_cgal}
 mkdir -p "$OUT/cgal" "$OUT/ours"
 
 if [ ! -x "$CGAL_BIN" ]; then
-    sh /work/shared/tools/cgal_sdf/build.sh "$CGAL_BIN" >&2
+    sh "$ROOT/../shared/tools/cgal_sdf/build.sh" "$CGAL_BIN" >&2
 fi
 (cd "$ROOT" && cargo build --release -p sdf --example sdf >&2)
 OURS="$ROOT/target/release/examples/sdf"

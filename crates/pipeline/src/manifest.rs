@@ -43,6 +43,9 @@ pub struct Output {
     pub cache: String,
     /// Per-mesh PLY, VTK, PNG and JSON besides the `.seg`.
     pub all_outputs: bool,
+    /// Score benchmark meshes against their human segmentations (default true); off, a
+    /// run times the segmentation alone.
+    pub evaluate: bool,
 }
 
 impl Default for Output {
@@ -51,6 +54,7 @@ impl Default for Output {
             dir: "results/run".into(),
             cache: "target/smcmr-cache".into(),
             all_outputs: true,
+            evaluate: true,
         }
     }
 }
@@ -548,7 +552,7 @@ fn run_item(
     let s = segment::segment(input, &v.params, k, cache)?;
     let seconds = t.elapsed().as_secs_f64();
     let scores = match (&plan.psb, m.psb_id) {
-        (Some(dir), Some(id)) => {
+        (Some(dir), Some(id)) if plan.manifest.output.evaluate => {
             let humans = psb::human_segs(dir, id)?;
             Some(
                 evaluate::evaluate(&s.input.mesh, &s.face_labels, &humans)

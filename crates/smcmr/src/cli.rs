@@ -372,6 +372,9 @@ struct PsbArgs {
     /// Write every per-mesh output (PLY, VTK, PNG, JSON), not just .seg.
     #[arg(long)]
     all_outputs: bool,
+    /// Skip scoring (time the segmentation alone).
+    #[arg(long)]
+    no_eval: bool,
     #[command(flatten)]
     p: ParamArgs,
 }
@@ -809,6 +812,7 @@ fn psb_cmd(a: PsbArgs, log: &Log) -> Result<(), String> {
             dir: a.out.display().to_string(),
             cache: a.cache.map(|c| c.display().to_string()).unwrap_or_default(),
             all_outputs: a.all_outputs,
+            evaluate: !a.no_eval,
         },
     };
     let plan = manifest::plan(m, Path::new("."))?;

@@ -10,82 +10,13 @@ pub type Part = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 /// Icosphere of `radius` centred at `c`, `level` midpoint subdivisions (20 * 4^level
 /// faces), outward counter-clockwise faces.
 pub fn icosphere(radius: f64, c: [f64; 3], level: u32) -> Part {
-    let t = (1.0 + 5.0f64.sqrt()) / 2.0;
-    let mut v: Vec<[f64; 3]> = vec![
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ];
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    let unit = |p: [f64; 3]| {
-        let l = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
-        [p[0] / l, p[1] / l, p[2] / l]
-    };
-    for p in &mut v {
-        *p = unit(*p);
-    }
-    for _ in 0..level {
-        let mut mid = std::collections::HashMap::new();
-        let mut nf = Vec::with_capacity(f.len() * 4);
-        for tri in &f {
-            let mut m = [0u32; 3];
-            for k in 0..3 {
-                let (a, b) = (tri[k], tri[(k + 1) % 3]);
-                let key = (a.min(b), a.max(b));
-                m[k] = *mid.entry(key).or_insert_with(|| {
-                    let (pa, pb) = (v[a as usize], v[b as usize]);
-                    v.push(unit([pa[0] + pb[0], pa[1] + pb[1], pa[2] + pb[2]]));
-                    (v.len() - 1) as u32
-                });
-            }
-            nf.push([tri[0], m[0], m[2]]);
-            nf.push([tri[1], m[1], m[0]]);
-            nf.push([tri[2], m[2], m[1]]);
-            nf.push(m);
-        }
-        f = nf;
-    }
-    let v = v
-        .into_iter()
-        .map(|p| {
-            [
-                c[0] + radius * p[0],
-                c[1] + radius * p[1],
-                c[2] + radius * p[2],
-            ]
-        })
+    let m = curvature::shapes::icosphere(radius, level).expect("valid icosphere parameters");
+    let v = m
+        .vertices
+        .iter()
+        .map(|p| [p[0] + c[0], p[1] + c[1], p[2] + c[2]])
         .collect();
-    (v, f)
+    (v, m.triangles)
 }
 
 /// Axis-aligned box `[lo, hi]` with each face split into an `n x n` grid of quads (two

@@ -1,0 +1,46 @@
+#!/bin/sh
+# The whole benchmark, side by side in one run on this machine: CGAL 5.5.1's SDF
+# segmentation (cgal_sdf: sdf_values + postprocessing + segmentation_from_sdf_values,
+# K = k_mode, default lambda 0.26, 25 rays; one process per mesh, two at a time on 2 cores)
+# against `smcmr psb` in each mode (all cores). Prints wall seconds and the ratios.
+#
+# usage: benches/psb_vs_cgal.sh [IDS_FILE]      (default: all ids of meshes.tsv)
+# needs: libcgal-dev libgmp-dev libmpfr-dev libboost-dev for the CGAL program
+#        (built once to $CGAL_BIN, default /tmp/cgal_sdf_bin), ../shared beside the repo.
+set -eu
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+SHARED="$ROOT/../shared"
+PSB=${SMCMR_PSB:-$("$SHARED/psb/unpack" "$ROOT/target/psb")}
+CGAL_BIN=${CGAL_BIN:-/tmp/cgal_sdf_bin}
+OUT=${OUT:-/tmp/psb_vs_cgal}
+JOBS=${JOBS:-2}
+rm -rf "$OUT"; mkdir -p "$OUT"
+[ -x "$CGAL_BIN" ] || sh "$SHARED/tools/cgal_sdf/build.sh" "$CGAL_BIN" >&2
+(cd "$ROOT" && cargo build --release -p smcmr >&2)
+IDS=${1:-}
+if [ -z "$IDS" ]; then IDS="$OUT/ids.txt"; awk 'NR>1 {print $1}' "$PSB/meshes.tsv" > "$IDS"; fi
+awk 'NR>1 {print $1"\t"$6}' "$PSB/meshes.tsv" > "$OUT/k.tsv"
+now() { python3 -c 'import time; print(time.time())'; }
+
+t0=$(now)
+sh "$SHARED/tools/cgal_sdf/run_psb.sh" "$CGAL_BIN" "$PSB/off" "$OUT/k.tsv" "$IDS" "$OUT/cgal" "$JOBS" 0.26
+t1=$(now)
+idlist=$(paste -sd, "$IDS")
+"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature spectral -o "$OUT/spectral" > "$OUT/spectral.txt"
+t2=$(now)
+"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature sdf -o "$OUT/sdf" > "$OUT/sdf.txt"
+t3=$(now)
+python3 - "$t0" "$t1" "$t2" "$t3" "$OUT" <<'PY'
+import sys, glob
+t0, t1, t2, t3 = map(float, sys.argv[1:5]); out = sys.argv[5]
+cpu = 0.0
+for f in glob.glob(out + "/cgal/logs/*.out"):
+    parts = open(f).read().split()
+    if len(parts) >= 5:
+        cpu += float(parts[2]) + float(parts[3]) + sum(float(x) for x in parts[4].split(","))
+cgal = t1 - t0
+print(f"CGAL: {cgal:.1f} s wall on the cores given ({cpu:.1f} s CPU summed)")
+for name, a, b in (("spectral", t1, t2), ("sdf", t2, t3)):
+    print(f"smcmr {name}: {b - a:.1f} s wall; CGAL wall / ours = {cgal / (b - a):.2f}x; CGAL CPU sum / our wall = {cpu / (b - a):.2f}x")
+    print("   ", open(f"{out}/{name}.txt").read().strip())
+PY
