@@ -5,7 +5,6 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use smcmr_solve::{scale_to_unit_range, solve, Scheme, SolveParams};
-use std::collections::HashMap;
 use std::path::PathBuf;
 
 fn icosphere(level: u32) -> mesh_io::Mesh {
