@@ -7,7 +7,7 @@
 //! is `L f = L_c f / A_i` with `A_i` the mixed Voronoi area
 //! ([`crate::massmatrix::mixed_voronoi_areas`]).
 
-use crate::vec3::{cross, dot, norm, sub};
+use mesh_io::vec3::{cross, dot, norm, sub};
 use mesh_io::{Mesh, VertexGraph};
 
 /// Bound on every cotangent: `cot` is clamped to `[-COT_BOUND, COT_BOUND]`, i.e. angles

@@ -17,8 +17,6 @@ pub mod massmatrix;
 pub mod mean_curvature;
 pub mod shapes;
 
-mod vec3;
-
 pub use boundary::boundary_vertices;
 pub use cotmatrix::{cotmatrix, CotMatrix, COT_BOUND};
 pub use massmatrix::mixed_voronoi_areas;

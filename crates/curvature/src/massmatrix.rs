@@ -6,7 +6,7 @@
 //! angle gets half the triangle area and the two others a quarter each. The areas of a
 //! mesh's vertices sum to the mesh's total area.
 
-use crate::vec3::{cross, dot, norm, sub};
+use mesh_io::vec3::{cross, dot, norm, sub};
 use mesh_io::Mesh;
 
 /// Mixed Voronoi area `A_i` of every vertex, in squared mesh units (length = #vertices).

@@ -14,7 +14,7 @@
 use crate::boundary::boundary_vertices;
 use crate::cotmatrix::cotmatrix;
 use crate::massmatrix::mixed_voronoi_areas;
-use crate::vec3::dot;
+use mesh_io::vec3::dot;
 use mesh_io::{vertex_normals, Mesh, VertexGraph};
 
 /// The mean curvature normal `(L X)_i = (1/A_i) sum_j w_ij (X_j - X_i)` of every vertex

@@ -4,7 +4,7 @@
 //! stored vertex order), so [`crate::mean_curvature()`] is positive on their convex parts.
 //! Shapes are meant for tests and benches of this and other crates.
 
-use crate::vec3::{cross, dot, sub};
+use mesh_io::vec3::{cross, dot, sub};
 use mesh_io::{Mesh, MeshError};
 use std::collections::HashMap;
 use std::f64::consts::PI;

@@ -17,6 +17,7 @@ pub mod ply;
 pub mod report;
 pub mod seg;
 pub mod topology;
+pub mod vec3;
 pub mod vtk;
 
 pub use error::MeshError;

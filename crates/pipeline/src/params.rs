@@ -90,7 +90,7 @@ pub struct Params {
     pub cg_max: usize,
     /// Clustering method (default: kmeans for spectral, dp for sdf).
     pub method: Option<Method>,
-    /// k-means restarts, default 10.
+    /// k-means restarts, default 4 (10 scored 0.1892 against 0.1896 on the tuning quarter, at 2.5x the clustering time).
     pub restarts: usize,
     /// RNG seed, default 1.
     pub seed: u64,
@@ -124,7 +124,7 @@ impl Default for Params {
             outer: 3,
             cg_max: 100,
             method: None,
-            restarts: 10,
+            restarts: 4,
             seed: 1,
             seeds: Vec::new(),
             cleanup: None,

@@ -214,8 +214,8 @@ impl Bvh {
                 continue;
             }
             let [a, b, c] = tri.map(|i| mesh.vertices[i as usize]);
-            let n = crate::vec3::cross(crate::vec3::sub(b, a), crate::vec3::sub(c, a));
-            let l2 = crate::vec3::dot(n, n);
+            let n = mesh_io::vec3::cross(mesh_io::vec3::sub(b, a), mesh_io::vec3::sub(c, a));
+            let l2 = mesh_io::vec3::dot(n, n);
             if !(l2 > 0.0 && l2.is_finite()) {
                 continue;
             }
@@ -250,7 +250,7 @@ impl Bvh {
                 (p[2] - center[2]) as f32,
             ]
         };
-        let diag = crate::vec3::norm(crate::vec3::sub(hi, lo));
+        let diag = mesh_io::vec3::norm(mesh_io::vec3::sub(hi, lo));
         let pad = (1e-5 * diag) as f32 + f32::MIN_POSITIVE;
 
         let n = keep.len();

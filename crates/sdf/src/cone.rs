@@ -13,7 +13,7 @@
 //! sample `(x, y)` is `cos(h) a + sin(h) (x b1 + y b2)`, normalised. Its angle to the axis
 //! is `atan(R tan h) <= h`.
 
-use crate::vec3::{add, cross, norm, scale};
+use mesh_io::vec3::{add, cross, norm, scale};
 
 /// CGAL's Vogel disk samples: `n` points `[x, y]` in the unit disk (see module docs).
 /// `n = 0` gives an empty vector.
@@ -85,7 +85,7 @@ pub fn cone_directions_into(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vec3::dot;
+    use mesh_io::vec3::dot;
 
     #[test]
     fn basis_is_orthonormal_for_awkward_axes() {

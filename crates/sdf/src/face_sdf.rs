@@ -13,8 +13,8 @@
 use crate::cone::{cone_directions_into, vogel_disk};
 use crate::fill_missed::fill_missed;
 use crate::robust_mean::robust_mean;
-use crate::vec3::{add, cross, dot, norm, scale, sub};
 use crate::{normalize_log, Bvh, Error, SdfParams};
+use mesh_io::vec3::{add, cross, dot, norm, scale, sub};
 use mesh_io::Mesh;
 use rayon::prelude::*;
 

@@ -31,8 +31,6 @@ pub mod params;
 pub mod robust_mean;
 pub mod vertex_sdf;
 
-mod vec3;
-
 pub use bvh::{Bvh, Hit};
 pub use error::Error;
 pub use face_sdf::{face_sdf, FaceSdf};

@@ -255,7 +255,7 @@ struct ParamArgs {
     #[arg(long, value_enum)]
     method: Option<MethodArg>,
     /// k-means restarts.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 4)]
     restarts: usize,
     /// Random seed (k-means++).
     #[arg(long, default_value_t = 1)]
