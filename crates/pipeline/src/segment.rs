@@ -91,20 +91,10 @@ pub fn segment(
             stages::sdf(cache, &input, params.rays, params.cone)
         })?,
     };
-    for w in feature
-        .header
-        .meta
-        .get("warnings")
-        .and_then(|w| w.as_array())
-        .into_iter()
-        .flatten()
-    {
-        warnings.push(format!(
-            "{}: {}",
-            input.name,
-            w.as_str().unwrap_or_default()
-        ));
+    for w in stages::meta_warnings(&feature) {
+        warnings.push(format!("{}: {w}", input.name));
     }
+
     if let Some(n) = feature
         .header
         .meta

@@ -142,8 +142,12 @@ pub fn sdf(cache: &Cache, m: &MeshInput, rays: usize, cone: f64) -> Result<Artif
             cone_angle_deg: cone,
             ..Default::default()
         };
-        let v = sdf::vertex_sdf(&m.mesh, &p).map_err(|e| format!("{}: sdf: {e}", m.name))?;
-        let f = sdf::face_sdf(&m.mesh, &p).map_err(|e| format!("{}: sdf: {e}", m.name))?;
+        // one BVH for both the per-vertex and the per-face rays
+        let bvh = sdf::Bvh::new(&m.mesh);
+        let v =
+            sdf::vertex_sdf_with(&m.mesh, &bvh, &p).map_err(|e| format!("{}: sdf: {e}", m.name))?;
+        let f =
+            sdf::face_sdf_with(&m.mesh, &bvh, &p).map_err(|e| format!("{}: sdf: {e}", m.name))?;
         let vm = v.missed.iter().filter(|x| **x).count();
         let fm = f.missed.iter().filter(|x| **x).count();
         Ok((
@@ -156,6 +160,18 @@ pub fn sdf(cache: &Cache, m: &MeshInput, rays: usize, cone: f64) -> Result<Artif
             json!({ "missed_vertices": vm, "missed_faces": fm }),
         ))
     })
+}
+
+/// The non-fatal warnings a stage stored in its artifact's metadata (`meta.warnings`).
+pub fn meta_warnings(a: &Artifact) -> Vec<String> {
+    a.header
+        .meta
+        .get("warnings")
+        .and_then(|w| w.as_array())
+        .into_iter()
+        .flatten()
+        .filter_map(|w| w.as_str().map(str::to_string))
+        .collect()
 }
 
 /// The shape function f (per-vertex channels) from a feature artifact.

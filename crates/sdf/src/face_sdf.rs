@@ -55,8 +55,22 @@ pub fn face_sdf(mesh: &Mesh, params: &SdfParams) -> Result<FaceSdf, Error> {
     if mesh.triangles.is_empty() {
         return Err(Error::EmptyMesh("the mesh has no triangles".into()));
     }
-    let bvh = Bvh::new(mesh);
-    let caster = ConeCaster::new(mesh, &bvh, params);
+    face_sdf_with(mesh, &Bvh::new(mesh), params)
+}
+
+/// [`face_sdf`] with a BVH the caller already built over this `mesh` (so the per-face and
+/// per-vertex SDF of one mesh share one build). The mesh is assumed valid (checked by
+/// every reader); `bvh` must have been built from it.
+///
+/// # Errors
+/// [`Error::InvalidParam`] when `params` fails [`SdfParams::validate`];
+/// [`Error::EmptyMesh`] when the mesh has no triangle.
+pub fn face_sdf_with(mesh: &Mesh, bvh: &Bvh, params: &SdfParams) -> Result<FaceSdf, Error> {
+    params.validate()?;
+    if mesh.triangles.is_empty() {
+        return Err(Error::EmptyMesh("the mesh has no triangles".into()));
+    }
+    let caster = ConeCaster::new(mesh, bvh, params);
     // faces in BVH leaf order, in batches cast sample-major (see `cast_batch`)
     let order = bvh.leaf_order();
     let in_order: Vec<Option<f64>> = order

@@ -33,7 +33,7 @@ pub mod vertex_sdf;
 
 pub use bvh::{Bvh, Hit};
 pub use error::Error;
-pub use face_sdf::{face_sdf, FaceSdf};
+pub use face_sdf::{face_sdf, face_sdf_with, FaceSdf};
 pub use normalize_log::normalize_log;
 pub use params::SdfParams;
-pub use vertex_sdf::{vertex_sdf, VertexSdf};
+pub use vertex_sdf::{vertex_sdf, vertex_sdf_with, VertexSdf};

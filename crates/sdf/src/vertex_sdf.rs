@@ -48,8 +48,21 @@ pub fn vertex_sdf(mesh: &Mesh, params: &SdfParams) -> Result<VertexSdf, Error> {
     if mesh.triangles.is_empty() || mesh.vertices.is_empty() {
         return Err(Error::EmptyMesh("the mesh has no triangles".into()));
     }
-    let bvh = Bvh::new(mesh);
-    let caster = ConeCaster::new(mesh, &bvh, params);
+    vertex_sdf_with(mesh, &Bvh::new(mesh), params)
+}
+
+/// [`vertex_sdf`] with a BVH the caller already built over this `mesh` (see
+/// [`crate::face_sdf::face_sdf_with`]).
+///
+/// # Errors
+/// [`Error::InvalidParam`] when `params` fails [`SdfParams::validate`];
+/// [`Error::EmptyMesh`] when the mesh has no triangle or vertex.
+pub fn vertex_sdf_with(mesh: &Mesh, bvh: &Bvh, params: &SdfParams) -> Result<VertexSdf, Error> {
+    params.validate()?;
+    if mesh.triangles.is_empty() || mesh.vertices.is_empty() {
+        return Err(Error::EmptyMesh("the mesh has no triangles".into()));
+    }
+    let caster = ConeCaster::new(mesh, bvh, params);
     let normals = mesh_io::vertex_normals(mesh);
     // vertices in first-use order along the BVH leaf order (spatially coherent rays)
     let mut seen = vec![false; mesh.vertices.len()];

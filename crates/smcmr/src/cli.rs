@@ -593,15 +593,8 @@ fn upstream(
 }
 
 fn warn_meta(a: &Artifact, log: &Log) {
-    for w in a
-        .header
-        .meta
-        .get("warnings")
-        .and_then(|w| w.as_array())
-        .into_iter()
-        .flatten()
-    {
-        log.info(&format!("warning: {}", w.as_str().unwrap_or_default()));
+    for w in stages::meta_warnings(a) {
+        log.info(&format!("warning: {w}"));
     }
 }
 
