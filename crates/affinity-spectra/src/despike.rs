@@ -2,7 +2,7 @@
 //! spikes but keeping crease lines.
 //!
 //! One pass: a *spike* (a vertex with fewer than two neighbours within
-//! [`SPIKE_TOL`]` * q95(|H|)` of its own value) takes
+//! [`SPIKE_TOL`]` * q` of its own value, `q` the 95th percentile of the raw `|H|`) takes
 //! `median { H_j : j = i or j a neighbour of i }` (Tukey's running median on the vertex
 //! graph); every other vertex keeps its value. [`despike`] applies [`DESPIKE_PASSES`] = 2
 //! passes. Measured on the quarter of the benchmark with ids = 1 mod 4 (76 meshes), spectral
@@ -30,43 +30,40 @@ pub const DESPIKE_PASSES: usize = 2;
 use mesh_io::VertexGraph;
 
 /// Relative tolerance of the spike test of [`despike`]: neighbours within
-/// `SPIKE_TOL * q95(|h|)` count as similar.
+/// `SPIKE_TOL * scale` count as similar (`scale` = the 95th percentile of the raw `|h|`).
 pub const SPIKE_TOL: f64 = 0.25;
 
-/// [`DESPIKE_PASSES`] passes of the one-ring median of `h` on the vertex graph `g`: in
-/// each pass every vertex takes the median of its own value and its neighbours' values
-/// (for an even count, the mean of the two middle values). An isolated vertex keeps its
-/// value. Non-finite values sort by
-/// [`f64::total_cmp`] and so cannot become a median unless they dominate the ring.
+/// [`DESPIKE_PASSES`] passes of the selective one-ring median of `h` on the vertex graph
+/// `g`: in each pass every *spike* (see below) takes the median of its own value and its
+/// neighbours' values (for an even count, the mean of the two middle values); every other
+/// vertex, and every vertex with fewer than two neighbours, keeps its value.
+///
+/// Vertex `i` is a spike when fewer than two of its neighbours are within
+/// `SPIKE_TOL * scale` of `h_i`; a ridge or crease line (a curvature extremum one vertex
+/// wide, typical of part boundaries) has two neighbours along the line and keeps its
+/// value, which a plain median filter would erase. `scale` (same units as `h`) is fixed
+/// for all passes; [`crate::affinity_matrix`] passes
+/// [`crate::normalize::curvature_scale`] of the raw curvature. (Taking it afresh from
+/// each pass's input, as an earlier version did, lets it collapse to the noise level of
+/// the flat faces on CAD-like meshes once the first pass has removed the edge values, so
+/// that the second pass treats that noise as spikes.)
 ///
 /// Input: `h` of length `g.n_vertices()` in any units; output: same length and units.
 /// Entries of `g` beyond `h.len()` are ignored (a shorter `h` gives a shorter output).
-/// Never fails; O(sum of degree log degree).
-pub fn despike(g: &VertexGraph, h: &[f64]) -> Vec<f64> {
+/// Non-finite values sort by [`f64::total_cmp`] and so cannot become a median unless they
+/// dominate the ring. Never fails; O(sum of degree log degree).
+pub fn despike(g: &VertexGraph, h: &[f64], scale: f64) -> Vec<f64> {
+    let tol = SPIKE_TOL * scale;
     let mut x = h.to_vec();
     for _ in 0..DESPIKE_PASSES {
-        x = median_pass(g, &x);
+        x = median_pass(g, &x, tol);
     }
     x
 }
 
-/// One pass of the selective one-ring median: only *spikes* change. Vertex `i` is a spike
-/// when fewer than two of its neighbours are within `SPIKE_TOL * q` of `h_i`
-/// (`q` = 95th percentile of `|h|`); a ridge or crease line (a curvature extremum one
-/// vertex wide, typical of part boundaries) has two neighbours along the line and keeps
-/// its value, which a plain median filter would erase.
-fn median_pass(g: &VertexGraph, h: &[f64]) -> Vec<f64> {
-    let mut mags: Vec<f64> = h
-        .iter()
-        .map(|x| x.abs())
-        .filter(|x| x.is_finite())
-        .collect();
-    mags.sort_unstable_by(f64::total_cmp);
-    let q = mags
-        .get((mags.len() * 19 / 20).min(mags.len().saturating_sub(1)))
-        .copied()
-        .unwrap_or(0.0);
-    let tol = SPIKE_TOL * q;
+/// One pass of the selective one-ring median of [`despike`], with the absolute
+/// similarity tolerance `tol` (units of `h`).
+fn median_pass(g: &VertexGraph, h: &[f64], tol: f64) -> Vec<f64> {
     let mut ring = Vec::new();
     (0..h.len().min(g.n_vertices()))
         .map(|i| {
@@ -100,6 +97,7 @@ fn median_pass(g: &VertexGraph, h: &[f64]) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::normalize::curvature_scale;
     use mesh_io::Mesh;
 
     #[test]
@@ -115,11 +113,11 @@ mod tests {
         let g = VertexGraph::new(&m);
         let mut h = vec![1.0; 7];
         h[0] = -50.0;
-        let d = median_pass(&g, &h);
+        let d = median_pass(&g, &h, SPIKE_TOL * curvature_scale(&h));
         assert_eq!(d[0], 1.0);
         // rim vertex 1: ring {1, 0, 2, 6} -> values {1, -50, 1, 1} -> median 1
         assert_eq!(d[1], 1.0);
-        assert_eq!(despike(&g, &h), vec![1.0; 7]);
+        assert_eq!(despike(&g, &h, curvature_scale(&h)), vec![1.0; 7]);
         // a straight step across a grid is a root signal: left untouched by both passes
         let grid = curvature::shapes::plane_grid(8, 1.0).unwrap();
         let g = VertexGraph::new(&grid);
@@ -128,12 +126,14 @@ mod tests {
             .iter()
             .map(|p| if p[0] < 0.45 { -3.0 } else { 5.0 })
             .collect();
-        assert_eq!(despike(&g, &h), h);
+        assert_eq!(despike(&g, &h, curvature_scale(&h)), h);
         // a two-vertex blob inside the grid is removed
         let mut h = vec![0.0; grid.n_vertices()];
         h[4 * 9 + 4] = 7.0;
         h[4 * 9 + 5] = 7.0;
-        assert!(despike(&g, &h).iter().all(|x| *x == 0.0));
+        assert!(despike(&g, &h, curvature_scale(&h))
+            .iter()
+            .all(|x| *x == 0.0));
         // a one-vertex-wide crease line (a part boundary) survives, although a plain
         // one-ring median would erase it: every line vertex has two similar neighbours
         let h: Vec<f64> = grid
@@ -144,9 +144,15 @@ mod tests {
         assert_eq!(h.iter().filter(|x| **x < 0.0).count(), 9);
         // (an open line's end vertex has one similar neighbour, so each pass erodes one
         // vertex at each end; closed crease loops, around a neck, keep every vertex)
-        let d = despike(&g, &h);
+        let d = despike(&g, &h, curvature_scale(&h));
         let kept = d.iter().filter(|x| **x < 0.0).count();
         assert_eq!(kept, 5, "{d:?}");
-        assert_eq!(median_pass(&g, &h).iter().filter(|x| **x < 0.0).count(), 7);
+        assert_eq!(
+            median_pass(&g, &h, SPIKE_TOL * curvature_scale(&h))
+                .iter()
+                .filter(|x| **x < 0.0)
+                .count(),
+            7
+        );
     }
 }

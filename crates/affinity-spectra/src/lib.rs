@@ -6,6 +6,8 @@
 //!   product with a vector and its Matrix Market text form.
 //! - [`despike`](mod@despike): two passes of a one-ring median filter removing isolated curvature
 //!   spikes ([`despike()`]).
+//! - [`patch_curvature`]: curvature of tiny vertices measured over a larger patch
+//!   ([`patch_mean_curvature`]).
 //! - [`normalize`]: scale-free curvature for the Gaussian weights
 //!   ([`normalize_curvature`]).
 //! - [`affinity`]: the graph Laplacian `L = D - W` of curvature-weighted vertex affinities
@@ -19,13 +21,15 @@ pub mod despike;
 pub mod error;
 pub mod lanczos;
 pub mod normalize;
+pub mod patch_curvature;
 pub mod symcsr;
 
-pub use affinity::{affinity_matrix, DEFAULT_SIGMA};
+pub use affinity::{affinity_matrix, AREA_FLOOR, DEFAULT_SIGMA, PATCH_AREA};
 pub use despike::{despike, DESPIKE_PASSES};
 pub use error::Error;
 pub use lanczos::{
     smallest_eigenpairs, smallest_eigenpairs_with, Eigenpairs, LanczosOptions, DEFAULT_K,
 };
-pub use normalize::normalize_curvature;
+pub use normalize::{curvature_scale, normalize_curvature, normalize_curvature_by};
+pub use patch_curvature::patch_mean_curvature;
 pub use symcsr::SymCsr;

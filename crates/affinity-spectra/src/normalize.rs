@@ -6,37 +6,69 @@
 //! still reach `|H| / q ~ 100`; their edges get weight ~0 and the lowest eigenvectors
 //! become single-vertex modes. So the scaled curvature is also clipped:
 //!
-//! `h_i = clamp(H_i / q, -1, 1)`, `q = 95th percentile of |H|` (nearest rank),
+//! `h_i = clamp(H_i / q, -1, 1)`, `q = 95th percentile of |H|` (nearest rank, of the raw
+//! curvature, before [`crate::despike()`]: see [`normalize_curvature_by`]),
 //!
 //! which saturates the ~5% most curved vertices at +-1 and keeps every difference
 //! `|h_i - h_j| <= 2`, i.e. every Gaussian factor `>= exp(-2 / sigma^2)`.
 
-/// Normalises per-vertex mean curvature to `[-1, 1]`: `clamp(H_i / q, -1, 1)` with `q`
-/// the 95th percentile (nearest rank) of `|H|`; when `q == 0` the maximum `|H|` is used,
-/// and when that is 0 too the result is all zeros. Non-finite entries are treated as 0.
+/// The curvature scale `q` used by [`normalize_curvature`] and [`crate::despike()`]: the
+/// 95th percentile (nearest rank) of the finite `|h|`; when that is 0 the maximum finite
+/// `|h|`; 0 when every entry is 0 or non-finite, or `h` is empty.
+///
+/// Input: curvature in any units; output: the same units, `>= 0`. Never fails. O(n log n).
+pub fn curvature_scale(h: &[f64]) -> f64 {
+    let mut mags: Vec<f64> = h
+        .iter()
+        .filter(|x| x.is_finite())
+        .map(|x| x.abs())
+        .collect();
+    if mags.is_empty() {
+        return 0.0;
+    }
+    mags.sort_unstable_by(f64::total_cmp);
+    let rank = ((0.95 * mags.len() as f64).ceil() as usize).clamp(1, mags.len()) - 1;
+    if mags[rank] > 0.0 {
+        mags[rank]
+    } else {
+        mags[mags.len() - 1]
+    }
+}
+
+/// Normalises per-vertex mean curvature to `[-1, 1]`: `clamp(H_i / q, -1, 1)` with
+/// `q = `[`curvature_scale`]`(h)`. See [`normalize_curvature_by`].
 ///
 /// Input: curvature in any units (length = #vertices). Output: dimensionless, same
 /// length, each entry in `[-1, 1]`. Never fails; empty input gives an empty output.
 /// O(n log n).
 pub fn normalize_curvature(h: &[f64]) -> Vec<f64> {
-    let clean: Vec<f64> = h
-        .iter()
-        .map(|&x| if x.is_finite() { x } else { 0.0 })
-        .collect();
-    let mut mags: Vec<f64> = clean.iter().map(|x| x.abs()).collect();
-    if mags.is_empty() {
-        return Vec::new();
+    normalize_curvature_by(h, curvature_scale(h))
+}
+
+/// `clamp(H_i / q, -1, 1)` for a given scale `q` (same units as `h`, normally
+/// [`curvature_scale`] of the *raw* curvature); non-finite entries become 0, and a
+/// scale `q <= 0` (or non-finite) gives all zeros.
+///
+/// [`crate::affinity_matrix`] takes `q` from the raw curvature and applies it to the
+/// despiked curvature: the despike filter removes the isolated high values, and on
+/// mostly flat (CAD-like) meshes the 95th percentile of the *despiked* curvature drops to
+/// the noise level of the flat faces (mesh 329: from 23.5 to 0.014), which would stretch
+/// that noise to `+-1` and cut the flat faces into single-vertex eigenvectors.
+///
+/// Input: any units, output dimensionless in `[-1, 1]`. Never fails. O(n).
+pub fn normalize_curvature_by(h: &[f64], q: f64) -> Vec<f64> {
+    if !(q > 0.0 && q.is_finite()) {
+        return vec![0.0; h.len()];
     }
-    mags.sort_unstable_by(f64::total_cmp);
-    let rank = ((0.95 * mags.len() as f64).ceil() as usize).clamp(1, mags.len()) - 1;
-    let mut q = mags[rank];
-    if q <= 0.0 {
-        q = mags[mags.len() - 1];
-    }
-    if q <= 0.0 {
-        return vec![0.0; clean.len()];
-    }
-    clean.iter().map(|x| (x / q).clamp(-1.0, 1.0)).collect()
+    h.iter()
+        .map(|&x| {
+            if x.is_finite() {
+                (x / q).clamp(-1.0, 1.0)
+            } else {
+                0.0
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]

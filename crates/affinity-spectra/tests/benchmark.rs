@@ -1,6 +1,7 @@
 //! On Princeton benchmark meshes (skipped when absent): the 15 smallest non-trivial
 //! eigenpairs converge (including mesh 281 with triangles of area 2.6e-9), satisfy the
-//! residual bound, are orthonormal and are not localised (participation ratio).
+//! residual bound, are orthonormal and are not localised (participation ratio), and on
+//! every shipped mesh no eigenvector lives on fewer than 20 vertices.
 
 mod common;
 
@@ -18,7 +19,10 @@ fn participation_ratio(v: &[f64]) -> f64 {
 #[test]
 fn benchmark_meshes_converge_and_are_delocalised() {
     let Some(dir) = psb() else { return };
-    for id in [1, 21, 281, 317, 341] {
+    // 1, 21, 281, 317, 341: one per kind of trouble seen while building; 257, 321, 329,
+    // 393: the meshes with single- or few-vertex modes before the affinity's fixed scale,
+    // area floor and patch curvature (see affinity_spectra::affinity)
+    for id in [1, 21, 257, 281, 317, 321, 329, 341, 393] {
         let mesh = mesh_io::read(&dir.join(format!("off/{id}.off"))).unwrap();
         let h = curvature::mean_curvature(&mesh);
         let l = affinity_matrix(&mesh, &h, DEFAULT_SIGMA).unwrap();
@@ -46,4 +50,48 @@ fn benchmark_meshes_converge_and_are_delocalised() {
         );
         assert!(pr >= 0.01, "mesh {id}: a localised eigenvector, PR {pr}");
     }
+}
+
+/// Every shipped mesh, all 15 vectors: none lives on fewer than 20 vertices
+/// (`PR * n >= 20`), and only the three meshes documented in
+/// `affinity_spectra::affinity` (a hand on 6 and 19, two small patches on 287, each
+/// mode on about 100 vertices) have one with `PR < 0.01`. Before the affinity's fixed
+/// scale, area floor and patch curvature, 30 meshes had a mode on fewer than 20
+/// vertices (most on one).
+#[test]
+fn no_eigenvector_of_any_benchmark_mesh_is_localised() {
+    let Some(dir) = psb() else { return };
+    let tsv = std::fs::read_to_string(dir.join("meshes.tsv")).unwrap();
+    let ids: Vec<u32> = tsv
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(ids.len(), 304);
+    let mut below = Vec::new();
+    for id in ids {
+        let mesh = mesh_io::read(&dir.join(format!("off/{id}.off"))).unwrap();
+        let h = curvature::mean_curvature(&mesh);
+        let l = affinity_matrix(&mesh, &h, DEFAULT_SIGMA).unwrap();
+        let e = smallest_eigenpairs(&l, DEFAULT_K).unwrap();
+        let n = l.n as f64;
+        let pr = e
+            .unit_vectors
+            .iter()
+            .map(|v| participation_ratio(v))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            pr * n >= 20.0,
+            "mesh {id}: an eigenvector on {:.1} vertices",
+            pr * n
+        );
+        if pr < 0.01 {
+            below.push(id);
+        }
+    }
+    println!("meshes with an eigenvector of PR < 0.01: {below:?}");
+    assert!(
+        below.iter().all(|id| [6, 19, 287].contains(id)),
+        "{below:?}"
+    );
 }

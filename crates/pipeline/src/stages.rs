@@ -80,7 +80,7 @@ pub fn affinity(
 ) -> Result<Artifact, String> {
     let key = StageKey {
         stage: "affinity",
-        version: 2,
+        version: 3,
         params: json!({ "sigma": sigma }),
         inputs: vec![m.digest.clone(), h.header.digest.clone()],
     };
