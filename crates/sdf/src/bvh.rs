@@ -17,8 +17,12 @@
 //!
 //! Intersection: Möller–Trumbore ("Fast, minimum storage ray/triangle intersection",
 //! J. Graphics Tools 1997) in `f32` on coordinates relative to the bounding box centre,
-//! edges inclusive (`u, v >= 0`, `u + v <= 1`), `det == 0` (ray parallel to the plane)
-//! never hits. Node boxes are widened by `1e-5` of the scene's bounding box diagonal
+//! edges inclusive and widened by [`BARY_EPS`] (`u, v >= -eps`, `u + v <= 1 + eps`),
+//! `det == 0` (ray parallel to the plane) never hits. Without the widening, `f32`
+//! rounding let a ray through a shared vertex or edge miss every triangle around it
+//! (found against Embree's watertight test: the axis ray of an icosphere vertex, through
+//! the antipodal vertex, hit nothing); with it, such a ray hits one of them, at the same
+//! distance up to rounding. Node boxes are widened by `1e-5` of the scene's bounding box diagonal
 //! so that `f32` rounding never culls a triangle lying on a box face. Hit distances
 //! therefore carry a relative error of about `1e-6` of the scene size.
 //!
@@ -27,6 +31,10 @@
 
 use mesh_io::Mesh;
 use std::mem::MaybeUninit;
+
+/// Widening of the barycentric inside test, about 8 `f32` ulps of 1 (see the module
+/// documentation).
+pub const BARY_EPS: f32 = 1.0 / (1 << 20) as f32;
 
 const BINS: usize = 16;
 const MAX_LEAF: usize = 8;
@@ -757,9 +765,10 @@ impl Ray {
                 let t = mul(add(add(mul(e2x, qx), mul(e2y, qy)), mul(e2z, qz)), inv);
                 let zero = _mm_setzero_ps();
                 let mut ok = _mm_cmpneq_ps(det, zero);
-                ok = _mm_and_ps(ok, _mm_cmpge_ps(u, zero));
-                ok = _mm_and_ps(ok, _mm_cmpge_ps(v, zero));
-                ok = _mm_and_ps(ok, _mm_cmple_ps(add(u, v), _mm_set1_ps(1.0)));
+                let neg_eps = _mm_set1_ps(-BARY_EPS);
+                ok = _mm_and_ps(ok, _mm_cmpge_ps(u, neg_eps));
+                ok = _mm_and_ps(ok, _mm_cmpge_ps(v, neg_eps));
+                ok = _mm_and_ps(ok, _mm_cmple_ps(add(u, v), _mm_set1_ps(1.0 + BARY_EPS)));
                 ok = _mm_and_ps(ok, _mm_cmpgt_ps(t, zero));
                 ok = _mm_and_ps(ok, _mm_cmplt_ps(t, _mm_set1_ps(tmax)));
                 let mut out = [0.0f32; 4];
@@ -792,7 +801,13 @@ impl Ray {
                 let q = cross32(s, e1);
                 let v = dot32(d, q) * inv;
                 t[l] = dot32(e2, q) * inv;
-                if det != 0.0 && u >= 0.0 && v >= 0.0 && u + v <= 1.0 && t[l] > 0.0 && t[l] < tmax {
+                if det != 0.0
+                    && u >= -BARY_EPS
+                    && v >= -BARY_EPS
+                    && u + v <= 1.0 + BARY_EPS
+                    && t[l] > 0.0
+                    && t[l] < tmax
+                {
                     mask |= 1 << l;
                 }
             }
