@@ -531,3 +531,48 @@ fn manifest_runs_are_reproducible_concurrent_safe_and_shardable() {
     std::fs::write(&bad, "[meshes]\npaths = [\"nothing-*.off\"]\n").unwrap();
     fails_with(&run(&["run", bad.to_str().unwrap()]), "matches no file");
 }
+
+/// `--ray-backend embree`: in a build without the `embree` feature a one-line error and
+/// no output file; with it, the same SDF fields as the built-in BVH up to `f32` rounding.
+#[test]
+fn ray_backend_embree_works_or_says_how_to_get_it() {
+    let d = tmp("embree");
+    let mesh = d.join("m.off");
+    let (m, _) = pipeline::embedded::default_mesh();
+    std::fs::write(&mesh, mesh_io::off::to_string(&m)).unwrap();
+    let ms = mesh.to_str().unwrap();
+    let p = |n: &str| d.join(n).display().to_string();
+    let o = run(&["sdf", ms, "--ray-backend", "embree", "-o", &p("E.art")]);
+    let s = run(&[
+        "segment",
+        ms,
+        "--feature",
+        "sdf",
+        "--ray-backend",
+        "embree",
+        "-o",
+        &p("seg"),
+    ]);
+    if !cfg!(feature = "embree") {
+        fails_with(&o, "--features embree");
+        fails_with(&s, "--features embree");
+        assert!(!d.join("E.art").exists() && !d.join("seg").exists());
+        return;
+    }
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(s.status.success(), "{}", stderr(&s));
+    assert!(run(&["sdf", ms, "-o", &p("B.art")]).status.success());
+    let field = |a: &str| {
+        let art = artifact::Artifact::read(Path::new(&p(a))).unwrap();
+        match art.payload {
+            artifact::Payload::Fields(f) => f[2].channel(0).to_vec(),
+            _ => panic!("{a}: not a fields artifact"),
+        }
+    };
+    let (e, b) = (field("E.art"), field("B.art"));
+    assert_eq!(e.len(), b.len());
+    assert!(e
+        .iter()
+        .zip(&b)
+        .all(|(x, y)| (x - y).abs() <= 1e-3 * y.abs()));
+}

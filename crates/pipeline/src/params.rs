@@ -3,6 +3,10 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The error of `--ray-backend embree` in a build without Embree.
+pub const EMBREE_MISSING: &str = "--ray-backend embree: this smcmr was built without Embree; \
+     rebuild with `cargo build --release --features embree` (needs Debian's libembree-dev)";
+
 /// The shape function f.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
@@ -50,6 +54,28 @@ pub enum SchemeName {
     Exact,
 }
 
+/// The ray caster of the SDF stage.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum RayBackend {
+    /// The `sdf` crate's own SAH BVH (default; always built).
+    #[default]
+    Bvh,
+    /// Embree 3 (only in builds with the cargo feature `embree`, which needs
+    /// Debian's `libembree-dev`).
+    Embree,
+}
+
+impl RayBackend {
+    /// Whether this build can cast rays with this backend.
+    pub fn available(self) -> bool {
+        match self {
+            RayBackend::Bvh => true,
+            RayBackend::Embree => cfg!(feature = "embree"),
+        }
+    }
+}
+
 /// All parameters of one segmentation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -68,6 +94,8 @@ pub struct Params {
     pub rays: usize,
     /// SDF cone angle, degrees, default 120.
     pub cone: f64,
+    /// SDF ray caster, default bvh.
+    pub ray_backend: RayBackend,
     /// Exponent p of phi(t) = t^p, in (0, 2], default 0.8.
     pub p: f64,
     /// Length regulariser alpha (default: 10 spectral, 1 sdf; J is not scale-free, and the
@@ -114,6 +142,7 @@ impl Default for Params {
             affinity_sigma: 0.5,
             rays: 30,
             cone: 120.0,
+            ray_backend: RayBackend::Bvh,
             p: 0.8,
             alpha: None,
             beta: 0.0,
@@ -228,6 +257,9 @@ impl Params {
                 "--cone must be in (0, 180) degrees, got {}",
                 self.cone
             ));
+        }
+        if !self.ray_backend.available() {
+            return Err(EMBREE_MISSING.into());
         }
         if !(self.p > 0.0 && self.p <= 2.0) {
             return Err(format!("--p must be in (0, 2], got {}", self.p));

@@ -88,7 +88,7 @@ pub fn segment(
             })?
         }
         Feature::Sdf => timed(&mut t, "sdf", || {
-            stages::sdf(cache, &input, params.rays, params.cone)
+            stages::sdf(cache, &input, params.rays, params.cone, params.ray_backend)
         })?,
     };
     for w in stages::meta_warnings(&feature) {

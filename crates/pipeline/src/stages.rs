@@ -10,7 +10,7 @@
 //! crates themselves are pure functions and know nothing of artifacts or caches.
 
 use crate::cache::{Cache, StageKey};
-use crate::params::{Cleanup, Feature, Method, Params};
+use crate::params::{Cleanup, Feature, Method, Params, RayBackend};
 use artifact::{Artifact, Domain, Eigen, Field, Labels, Payload, Sparse};
 use mesh_io::{Mesh, VertexGraph};
 use serde_json::json;
@@ -129,11 +129,23 @@ pub fn spectra(cache: &Cache, name: &str, l: &Artifact, k: usize) -> Result<Arti
 
 /// Stage `sdf`: shape diameter function, four fields: per-vertex raw (mesh units) and
 /// normalised, per-face raw and normalised; the metadata counts missed rays.
-pub fn sdf(cache: &Cache, m: &MeshInput, rays: usize, cone: f64) -> Result<Artifact, String> {
+///
+/// `backend` picks the ray caster; [`RayBackend::Embree`] fails with
+/// [`crate::params::EMBREE_MISSING`] in a build without the `embree` feature.
+pub fn sdf(
+    cache: &Cache,
+    m: &MeshInput,
+    rays: usize,
+    cone: f64,
+    backend: RayBackend,
+) -> Result<Artifact, String> {
+    if !backend.available() {
+        return Err(crate::params::EMBREE_MISSING.into());
+    }
     let key = StageKey {
         stage: "sdf",
-        version: 1,
-        params: json!({ "rays": rays, "cone": cone }),
+        version: 2,
+        params: json!({ "rays": rays, "cone": cone, "backend": backend }),
         inputs: vec![m.digest.clone()],
     };
     cache.get_or_compute(key, || {
@@ -142,12 +154,17 @@ pub fn sdf(cache: &Cache, m: &MeshInput, rays: usize, cone: f64) -> Result<Artif
             cone_angle_deg: cone,
             ..Default::default()
         };
-        // one BVH for both the per-vertex and the per-face rays
-        let bvh = sdf::Bvh::new(&m.mesh);
-        let v =
-            sdf::vertex_sdf_with(&m.mesh, &bvh, &p).map_err(|e| format!("{}: sdf: {e}", m.name))?;
-        let f =
-            sdf::face_sdf_with(&m.mesh, &bvh, &p).map_err(|e| format!("{}: sdf: {e}", m.name))?;
+        // one ray caster for both the per-vertex and the per-face rays
+        let (v, f) = match backend {
+            RayBackend::Bvh => sdf_fields(&m.mesh, &sdf::Bvh::new(&m.mesh), &p),
+            #[cfg(feature = "embree")]
+            RayBackend::Embree => {
+                sdf::EmbreeScene::new(&m.mesh).and_then(|s| sdf_fields(&m.mesh, &s, &p))
+            }
+            #[cfg(not(feature = "embree"))]
+            RayBackend::Embree => unreachable!("checked by RayBackend::available"),
+        }
+        .map_err(|e| format!("{}: sdf: {e}", m.name))?;
         let vm = v.missed.iter().filter(|x| **x).count();
         let fm = f.missed.iter().filter(|x| **x).count();
         Ok((
@@ -160,6 +177,18 @@ pub fn sdf(cache: &Cache, m: &MeshInput, rays: usize, cone: f64) -> Result<Artif
             json!({ "missed_vertices": vm, "missed_faces": fm }),
         ))
     })
+}
+
+/// Per-vertex and per-face SDF of `mesh` through one ray caster.
+fn sdf_fields<T: sdf::Tracer>(
+    mesh: &mesh_io::Mesh,
+    tracer: &T,
+    p: &sdf::SdfParams,
+) -> Result<(sdf::VertexSdf, sdf::FaceSdf), sdf::Error> {
+    Ok((
+        sdf::vertex_sdf_with(mesh, tracer, p)?,
+        sdf::face_sdf_with(mesh, tracer, p)?,
+    ))
 }
 
 /// The non-fatal warnings a stage stored in its artifact's metadata (`meta.warnings`).

@@ -12,4 +12,8 @@ pub enum Error {
     /// A parameter of [`crate::SdfParams`] is out of its documented range.
     #[error("invalid parameter: {0}")]
     InvalidParam(String),
+    /// Embree could not build its device, geometry or scene (feature `embree`).
+    #[cfg(feature = "embree")]
+    #[error("embree: {0}")]
+    Embree(String),
 }

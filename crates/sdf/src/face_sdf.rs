@@ -13,7 +13,7 @@
 use crate::cone::{cone_directions_into, vogel_disk};
 use crate::fill_missed::fill_missed;
 use crate::robust_mean::robust_mean;
-use crate::{normalize_log, Bvh, Error, SdfParams};
+use crate::{normalize_log, Bvh, Error, SdfParams, Tracer};
 use mesh_io::vec3::{add, cross, dot, norm, scale, sub};
 use mesh_io::Mesh;
 use rayon::prelude::*;
@@ -58,21 +58,26 @@ pub fn face_sdf(mesh: &Mesh, params: &SdfParams) -> Result<FaceSdf, Error> {
     face_sdf_with(mesh, &Bvh::new(mesh), params)
 }
 
-/// [`face_sdf`] with a BVH the caller already built over this `mesh` (so the per-face and
-/// per-vertex SDF of one mesh share one build). The mesh is assumed valid (checked by
+/// [`face_sdf`] with a ray caster the caller already built over this `mesh` (so the
+/// per-face and per-vertex SDF of one mesh share one build): a [`Bvh`], or with the
+/// feature `embree` an [`crate::EmbreeScene`]. The mesh is assumed valid (checked by
 /// every reader); `bvh` must have been built from it.
 ///
 /// # Errors
 /// [`Error::InvalidParam`] when `params` fails [`SdfParams::validate`];
 /// [`Error::EmptyMesh`] when the mesh has no triangle.
-pub fn face_sdf_with(mesh: &Mesh, bvh: &Bvh, params: &SdfParams) -> Result<FaceSdf, Error> {
+pub fn face_sdf_with<T: Tracer>(
+    mesh: &Mesh,
+    bvh: &T,
+    params: &SdfParams,
+) -> Result<FaceSdf, Error> {
     params.validate()?;
     if mesh.triangles.is_empty() {
         return Err(Error::EmptyMesh("the mesh has no triangles".into()));
     }
     let caster = ConeCaster::new(mesh, bvh, params);
     // faces in BVH leaf order, in batches cast sample-major (see `cast_batch`)
-    let order = bvh.leaf_order();
+    let order = bvh.face_order();
     let in_order: Vec<Option<f64>> = order
         .par_chunks(BATCH)
         .map_init(Scratch::default, |scratch, chunk| {
@@ -153,17 +158,17 @@ pub(crate) struct Scratch {
 }
 
 /// Casts cones of rays and reduces each to one SDF value.
-pub(crate) struct ConeCaster<'a> {
+pub(crate) struct ConeCaster<'a, T: Tracer> {
     mesh: &'a Mesh,
-    bvh: &'a Bvh,
+    bvh: &'a T,
     samples: Vec<[f64; 2]>,
     cone_rad: f64,
     tmax: f64,
     mads: f64,
 }
 
-impl<'a> ConeCaster<'a> {
-    pub(crate) fn new(mesh: &'a Mesh, bvh: &'a Bvh, params: &SdfParams) -> Self {
+impl<'a, T: Tracer> ConeCaster<'a, T> {
+    pub(crate) fn new(mesh: &'a Mesh, bvh: &'a T, params: &SdfParams) -> Self {
         let tmax = bvh
             .bounds()
             .map(|(lo, hi)| norm(sub(hi, lo)))

@@ -9,7 +9,9 @@
 //! * [`cone`]: ray directions from CGAL's default Vogel disk sampler (radius `i / n`,
 //!   angle `i (3 - sqrt 5) pi`, every ray weight 1) lifted onto a cone of opening
 //!   `cone_angle` around the axis;
-//! * [`bvh`]: a binned-SAH bounding volume hierarchy answering closest-hit queries;
+//! * [`bvh`]: a binned-SAH bounding volume hierarchy answering closest-hit queries
+//!   (any [`Tracer`] will do: with the cargo feature `embree`, [`embree::EmbreeScene`]
+//!   casts the same rays through Embree 3);
 //! * a ray counts only when its closest hit sees the ray from the inside of the mesh
 //!   (`dot(dir, n_hit) > 0`, `n_hit` the outward normal of the hit triangle);
 //! * [`robust_mean`]: rays farther than 1.5 median absolute deviations from the median
@@ -23,17 +25,23 @@
 
 pub mod bvh;
 pub mod cone;
+#[cfg(feature = "embree")]
+pub mod embree;
 pub mod error;
 pub mod face_sdf;
 pub mod fill_missed;
 pub mod normalize_log;
 pub mod params;
 pub mod robust_mean;
+pub mod tracer;
 pub mod vertex_sdf;
 
 pub use bvh::{Bvh, Hit};
+#[cfg(feature = "embree")]
+pub use embree::EmbreeScene;
 pub use error::Error;
 pub use face_sdf::{face_sdf, face_sdf_with, FaceSdf};
 pub use normalize_log::normalize_log;
 pub use params::SdfParams;
+pub use tracer::Tracer;
 pub use vertex_sdf::{vertex_sdf, vertex_sdf_with, VertexSdf};

@@ -10,7 +10,7 @@
 //! diameter at the vertex itself; on a sphere of radius `r` both give about `2r`.
 
 use crate::face_sdf::{fill, scatter, Cone, ConeCaster, Scratch, BATCH};
-use crate::{normalize_log, Bvh, Error, SdfParams};
+use crate::{normalize_log, Bvh, Error, SdfParams, Tracer};
 use mesh_io::Mesh;
 use rayon::prelude::*;
 
@@ -51,13 +51,17 @@ pub fn vertex_sdf(mesh: &Mesh, params: &SdfParams) -> Result<VertexSdf, Error> {
     vertex_sdf_with(mesh, &Bvh::new(mesh), params)
 }
 
-/// [`vertex_sdf`] with a BVH the caller already built over this `mesh` (see
+/// [`vertex_sdf`] with a ray caster the caller already built over this `mesh` (see
 /// [`crate::face_sdf::face_sdf_with`]).
 ///
 /// # Errors
 /// [`Error::InvalidParam`] when `params` fails [`SdfParams::validate`];
 /// [`Error::EmptyMesh`] when the mesh has no triangle or vertex.
-pub fn vertex_sdf_with(mesh: &Mesh, bvh: &Bvh, params: &SdfParams) -> Result<VertexSdf, Error> {
+pub fn vertex_sdf_with<T: Tracer>(
+    mesh: &Mesh,
+    bvh: &T,
+    params: &SdfParams,
+) -> Result<VertexSdf, Error> {
     params.validate()?;
     if mesh.triangles.is_empty() || mesh.vertices.is_empty() {
         return Err(Error::EmptyMesh("the mesh has no triangles".into()));
@@ -67,7 +71,7 @@ pub fn vertex_sdf_with(mesh: &Mesh, bvh: &Bvh, params: &SdfParams) -> Result<Ver
     // vertices in first-use order along the BVH leaf order (spatially coherent rays)
     let mut seen = vec![false; mesh.vertices.len()];
     let mut order: Vec<u32> = Vec::with_capacity(mesh.vertices.len());
-    for &t in bvh.leaf_order() {
+    for &t in bvh.face_order() {
         for &v in &mesh.triangles[t as usize] {
             if !std::mem::replace(&mut seen[v as usize], true) {
                 order.push(v);

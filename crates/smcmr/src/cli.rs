@@ -3,7 +3,7 @@
 
 use artifact::{export, Artifact, Domain, Payload};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use pipeline::params::{Cleanup, Feature, Method, Params, SchemeName};
+use pipeline::params::{Cleanup, Feature, Method, Params, RayBackend, SchemeName};
 use pipeline::segment::{self, Outputs};
 use pipeline::stages::{self, MeshInput};
 use pipeline::{manifest, Cache};
@@ -146,6 +146,9 @@ struct SdfArgs {
     /// Cone opening angle, degrees.
     #[arg(long, default_value_t = 120.0)]
     cone: f64,
+    /// Ray caster: bvh (built in) or embree (builds with `--features embree` only).
+    #[arg(long, value_enum, default_value = "bvh")]
+    ray_backend: RayBackendArg,
 }
 
 #[derive(Args, Debug)]
@@ -188,6 +191,19 @@ enum MethodArg {
     Seeded,
 }
 #[derive(Clone, Copy, Debug, ValueEnum)]
+enum RayBackendArg {
+    Bvh,
+    Embree,
+}
+impl From<RayBackendArg> for RayBackend {
+    fn from(a: RayBackendArg) -> Self {
+        match a {
+            RayBackendArg::Bvh => RayBackend::Bvh,
+            RayBackendArg::Embree => RayBackend::Embree,
+        }
+    }
+}
+#[derive(Clone, Copy, Debug, ValueEnum)]
 enum CleanupArg {
     None,
     Area,
@@ -224,6 +240,9 @@ struct ParamArgs {
     /// SDF cone angle, degrees.
     #[arg(long, default_value_t = 120.0)]
     cone: f64,
+    /// SDF ray caster: bvh (built in) or embree (builds with `--features embree` only).
+    #[arg(long, value_enum, default_value = "bvh")]
+    ray_backend: RayBackendArg,
     /// Exponent p of phi(t) = t^p, in (0, 2] (p < 1 induces sparse gradients).
     #[arg(long, default_value_t = 0.8)]
     p: f64,
@@ -284,6 +303,7 @@ impl ParamArgs {
             affinity_sigma: self.affinity_sigma,
             rays: self.rays,
             cone: self.cone,
+            ray_backend: self.ray_backend.into(),
             p: self.p,
             alpha: self.alpha,
             beta: self.beta,
@@ -464,7 +484,7 @@ pub fn run(cli: Cli) -> Result<(), String> {
         Cmd::Sdf(a) => {
             let m = stages::load_mesh(&a.io.mesh)?;
             let t = Instant::now();
-            let s = stages::sdf(&Cache::default(), &m, a.rays, a.cone)?;
+            let s = stages::sdf(&Cache::default(), &m, a.rays, a.cone, a.ray_backend.into())?;
             log.v(&format!("sdf: {:.3}s", t.elapsed().as_secs_f64()));
             write_art(&s, &a.io.out, &log)
         }
