@@ -624,7 +624,11 @@ fn block_lanczos(
     warnings: &mut Vec<String>,
 ) -> Result<(Vec<Vec<f64>>, usize), Error> {
     let n = l.n;
-    let par = faer::get_global_parallelism();
+    // Sequential faer kernels: on the benchmark's matrices (n <= 28k, nnz <= 200k) faer's
+    // rayon parallelism costs more than it gains. Measured on this 2-core machine: mesh
+    // 317 alone 0.23 s sequential vs 0.30 s parallel; the quarter of the benchmark with
+    // two meshes at a time, spectra stage summed 11.5 s vs 17.4 s.
+    let par = Par::Seq;
     // factorise L + sI, raising the shift if rounding makes it indefinite
     let mut shift = opts.shift * norm;
     let mut llt = None;
