@@ -5,7 +5,9 @@
 
 mod common;
 
-use affinity_spectra::{affinity_matrix, smallest_eigenpairs, DEFAULT_K, DEFAULT_SIGMA};
+use affinity_spectra::{
+    affinity_matrix, smallest_eigenpairs, Eigenpairs, SymCsr, DEFAULT_K, DEFAULT_SIGMA,
+};
 use common::{max_orthogonality_error, max_residual, psb};
 
 /// Participation ratio `(sum v^2)^2 / (n sum v^4)`: 1 for a constant-magnitude vector,
@@ -16,6 +18,23 @@ fn participation_ratio(v: &[f64]) -> f64 {
     s2 * s2 / (v.len() as f64 * s4)
 }
 
+/// The default affinity matrix of benchmark mesh `id` and its default eigenpairs.
+fn spectra_of(dir: &std::path::Path, id: u32) -> (SymCsr, Eigenpairs) {
+    let mesh = mesh_io::read(&dir.join(format!("off/{id}.off"))).unwrap();
+    let h = curvature::mean_curvature(&mesh);
+    let l = affinity_matrix(&mesh, &h, DEFAULT_SIGMA).unwrap();
+    let e = smallest_eigenpairs(&l, DEFAULT_K).unwrap();
+    (l, e)
+}
+
+/// The smallest participation ratio over the eigenvectors.
+fn min_participation_ratio(e: &Eigenpairs) -> f64 {
+    e.unit_vectors
+        .iter()
+        .map(|v| participation_ratio(v))
+        .fold(f64::INFINITY, f64::min)
+}
+
 #[test]
 fn benchmark_meshes_converge_and_are_delocalised() {
     let Some(dir) = psb() else { return };
@@ -23,10 +42,7 @@ fn benchmark_meshes_converge_and_are_delocalised() {
     // 393: the meshes with single- or few-vertex modes before the affinity's fixed scale,
     // area floor and patch curvature (see affinity_spectra::affinity)
     for id in [1, 21, 257, 281, 317, 321, 329, 341, 393] {
-        let mesh = mesh_io::read(&dir.join(format!("off/{id}.off"))).unwrap();
-        let h = curvature::mean_curvature(&mesh);
-        let l = affinity_matrix(&mesh, &h, DEFAULT_SIGMA).unwrap();
-        let e = smallest_eigenpairs(&l, DEFAULT_K).unwrap();
+        let (l, e) = spectra_of(&dir, id);
         assert!(e.warnings.is_empty(), "mesh {id}: {:?}", e.warnings);
         assert_eq!(e.values.len(), DEFAULT_K, "mesh {id}");
         let res = max_residual(&l, &e.values, &e.unit_vectors);
@@ -39,11 +55,7 @@ fn benchmark_meshes_converge_and_are_delocalised() {
             e.values.windows(2).all(|w| w[0] <= w[1]) && e.values[0] > 0.0,
             "mesh {id}"
         );
-        let pr = e
-            .unit_vectors
-            .iter()
-            .map(|v| participation_ratio(v))
-            .fold(f64::INFINITY, f64::min);
+        let pr = min_participation_ratio(&e);
         println!(
             "mesh {id}: n {} components {} min PR {pr:.3} solves {}",
             l.n, e.n_trivial, e.n_solves
@@ -70,16 +82,9 @@ fn no_eigenvector_of_any_benchmark_mesh_is_localised() {
     assert_eq!(ids.len(), 304);
     let mut below = Vec::new();
     for id in ids {
-        let mesh = mesh_io::read(&dir.join(format!("off/{id}.off"))).unwrap();
-        let h = curvature::mean_curvature(&mesh);
-        let l = affinity_matrix(&mesh, &h, DEFAULT_SIGMA).unwrap();
-        let e = smallest_eigenpairs(&l, DEFAULT_K).unwrap();
+        let (l, e) = spectra_of(&dir, id);
         let n = l.n as f64;
-        let pr = e
-            .unit_vectors
-            .iter()
-            .map(|v| participation_ratio(v))
-            .fold(f64::INFINITY, f64::min);
+        let pr = min_participation_ratio(&e);
         assert!(
             pr * n >= 20.0,
             "mesh {id}: an eigenvector on {:.1} vertices",

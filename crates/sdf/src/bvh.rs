@@ -465,10 +465,7 @@ impl Bvh {
         tmax: f64,
         skip: impl Fn(u32) -> bool,
     ) -> Option<Hit> {
-        if self.nodes.is_empty() || tmax.is_nan() || tmax <= 0.0 {
-            return None;
-        }
-        if !(origin.iter().chain(dir.iter()).all(|x| x.is_finite())) || dir == [0.0; 3] {
+        if self.nodes.is_empty() || !crate::tracer::ray_is_valid(origin, dir, tmax) {
             return None;
         }
         let ray = Ray::new(

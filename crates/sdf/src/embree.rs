@@ -103,10 +103,7 @@ impl Tracer for EmbreeScene {
         tmax: f64,
         skip: F,
     ) -> Option<Hit> {
-        if tmax.is_nan() || tmax <= 0.0 {
-            return None;
-        }
-        if !(origin.iter().chain(dir.iter()).all(|x| x.is_finite())) || dir == [0.0; 3] {
+        if !crate::tracer::ray_is_valid(origin, dir, tmax) {
             return None;
         }
         let o = [0, 1, 2].map(|k| (origin[k] - self.center[k]) as f32);

@@ -29,6 +29,12 @@ pub trait Tracer: Sync {
     fn face_order(&self) -> &[u32];
 }
 
+/// Whether a ray can hit anything: finite origin and direction, non-zero direction,
+/// `tmax > 0` (and not NaN). Every [`Tracer`] answers `None` otherwise.
+pub(crate) fn ray_is_valid(origin: [f64; 3], dir: [f64; 3], tmax: f64) -> bool {
+    tmax > 0.0 && origin.iter().chain(dir.iter()).all(|x| x.is_finite()) && dir != [0.0; 3]
+}
+
 impl Tracer for Bvh {
     fn intersect_skip<F: Fn(u32) -> bool>(
         &self,
