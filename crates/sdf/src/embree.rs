@@ -39,7 +39,7 @@ impl EmbreeScene {
     ///
     /// # Errors
     /// [`Error::Embree`] when Embree cannot create its device, geometry or buffers (for
-    /// example an unsupported CPU) ; [`Error::EmptyMesh`] when no triangle is left.
+    /// example an unsupported CPU); [`Error::EmptyMesh`] when no triangle is left.
     pub fn new(mesh: &Mesh) -> Result<EmbreeScene, Error> {
         let nv = mesh.vertices.len();
         let ids: Vec<u32> = (0..mesh.triangles.len() as u32)
