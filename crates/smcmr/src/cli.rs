@@ -631,26 +631,21 @@ fn log_solver(u: &Artifact, log: &Log) {
         .flatten()
         .enumerate()
     {
-        let e = l["energy"]
-            .as_array()
-            .map(|v| {
-                v.iter()
-                    .filter_map(|x| x.as_f64())
-                    .map(|x| format!("{x:.6e}"))
-                    .collect::<Vec<_>>()
-                    .join(" -> ")
-            })
-            .unwrap_or_default();
-        let rc = l["rel_change"]
-            .as_array()
-            .map(|v| {
-                v.iter()
-                    .filter_map(|x| x.as_f64())
-                    .map(|x| format!("{x:.2e}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            })
-            .unwrap_or_default();
+        // the numbers of a JSON array, each formatted by `fmt`, joined by `sep`
+        let join = |key: &str, fmt: fn(f64) -> String, sep: &str| {
+            l[key]
+                .as_array()
+                .map(|v| {
+                    v.iter()
+                        .filter_map(|x| x.as_f64())
+                        .map(fmt)
+                        .collect::<Vec<_>>()
+                        .join(sep)
+                })
+                .unwrap_or_default()
+        };
+        let e = join("energy", |x| format!("{x:.6e}"), " -> ");
+        let rc = join("rel_change", |x| format!("{x:.2e}"), " ");
         eprintln!("solve channel {c}: {} iterations, J {e}; rel. change {rc}; stationarity residual {:.3e}", l["iterations"], l["residual"].as_f64().unwrap_or(f64::NAN));
     }
 }
