@@ -16,6 +16,7 @@ pub mod off;
 pub mod ply;
 pub mod report;
 pub mod seg;
+pub mod stl;
 pub mod topology;
 pub mod vec3;
 pub mod vtk;
@@ -127,7 +128,8 @@ impl Mesh {
     }
 }
 
-/// Reads a mesh, choosing the format by extension (`.off`, `.obj`, `.ply`; case-insensitive).
+/// Reads a mesh, choosing the format by extension (`.off`, `.obj`, `.ply`, `.stl`;
+/// case-insensitive).
 ///
 /// # Errors
 /// A [`MeshError`] naming the file: unknown extension, a directory, I/O failure, or any
@@ -155,10 +157,11 @@ pub fn read_with_bytes(path: &Path) -> Result<(Mesh, Vec<u8>), MeshError> {
         "off" => off::parse,
         "obj" => obj::parse,
         "ply" => ply::parse,
+        "stl" => stl::parse,
         _ => {
             return Err(MeshError::invalid(
                 &name,
-                format!("unknown mesh extension '{ext}' (expected .off, .obj or .ply)"),
+                format!("unknown mesh extension '{ext}' (expected .off, .obj, .ply or .stl)"),
             ))
         }
     };
