@@ -20,6 +20,7 @@ pub mod stl;
 pub mod topology;
 pub mod vec3;
 pub mod vtk;
+pub mod vtp;
 
 pub use error::MeshError;
 pub use geometry::{face_areas, face_normals, vertex_areas, vertex_normals};
