@@ -1,8 +1,9 @@
 //! PLY reading (ascii, binary little and big endian, through `ply-rs-bw`) and writing with
-//! per-vertex and per-face colours (opens in MeshLab).
+//! per-vertex and per-face colours (opens in MeshLab) or with integer part labels.
 //!
 //! Reads the `vertex` element's `x y z` (any numeric type) and the `face` element's
-//! `vertex_indices` (or `vertex_index`) list. Other elements and properties are ignored.
+//! `vertex_indices` (or `vertex_index`) list. Other elements and properties (colours,
+//! the `label` written by [`to_bytes_labelled`]) are ignored.
 
 use crate::error::MeshError;
 use crate::Mesh;
@@ -153,6 +154,10 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
 /// Serialises a mesh as binary little-endian PLY with optional per-vertex and per-triangle
 /// RGB colours (`uchar red green blue`).
 ///
+/// Note: trimesh (and other viewers) prefer vertex colours when both are present and
+/// average them over each face, so faces on a part boundary get blended colours; for one
+/// colour per part use [`to_bytes_labelled`], which writes face colours only.
+///
 /// # Errors
 /// [`MeshError::Invalid`] if a colour array's length does not match.
 pub fn to_bytes(
@@ -168,25 +173,121 @@ pub fn to_bytes(
             "colour array length does not match the mesh",
         ));
     }
+    Ok(write(
+        mesh,
+        &Extras {
+            vertex_rgb,
+            face_rgb,
+            ..Extras::default()
+        },
+    ))
+}
+
+/// Serialises a segmented mesh as binary little-endian PLY: `property int label` on the
+/// `face` element (`face_labels[t]` for triangle `t`) and, when given, on the `vertex`
+/// element, plus face colours `part_rgb[face_labels[t]]` (`uchar red green blue`).
+///
+/// No vertex colours are written: a vertex on a part boundary belongs to two parts, and
+/// viewers that prefer vertex colours (trimesh, MeshLab) would blend them across boundary
+/// faces. With face colours only, trimesh's `visual.face_colors` has exactly one colour
+/// per part. Coordinates are written as `float` (as [`to_bytes`] does).
+///
+/// # Errors
+/// [`MeshError::Invalid`] (file `<ply writer>`) when `face_labels` does not have one entry
+/// per triangle, `vertex_labels` one per vertex, a face label is `>= part_rgb.len()`, or a
+/// label does not fit PLY's `int` (`> i32::MAX`).
+pub fn to_bytes_labelled(
+    mesh: &Mesh,
+    vertex_labels: Option<&[u32]>,
+    face_labels: &[u32],
+    part_rgb: &[[u8; 3]],
+) -> Result<Vec<u8>, MeshError> {
+    let bad = |what: String| Err(MeshError::invalid("<ply writer>", what));
+    if face_labels.len() != mesh.n_triangles() {
+        return bad(format!(
+            "{} face labels for {} triangles",
+            face_labels.len(),
+            mesh.n_triangles()
+        ));
+    }
+    if let Some(v) = vertex_labels.filter(|v| v.len() != mesh.n_vertices()) {
+        return bad(format!(
+            "{} vertex labels for {} vertices",
+            v.len(),
+            mesh.n_vertices()
+        ));
+    }
+    let too_big = face_labels
+        .iter()
+        .chain(vertex_labels.unwrap_or(&[]))
+        .find(|&&l| l > i32::MAX as u32);
+    if let Some(l) = too_big {
+        return bad(format!("label {l} does not fit a PLY int"));
+    }
+    let mut face_rgb = Vec::with_capacity(face_labels.len());
+    for &l in face_labels {
+        match part_rgb.get(l as usize) {
+            Some(c) => face_rgb.push(*c),
+            None => {
+                return bad(format!(
+                    "face label {l} has no colour ({} colours given)",
+                    part_rgb.len()
+                ))
+            }
+        }
+    }
+    Ok(write(
+        mesh,
+        &Extras {
+            face_rgb: Some(&face_rgb),
+            vertex_label: vertex_labels,
+            face_label: Some(face_labels),
+            ..Extras::default()
+        },
+    ))
+}
+
+/// Optional per-element properties of [`write`]; lengths are checked by the callers.
+#[derive(Default)]
+struct Extras<'a> {
+    vertex_rgb: Option<&'a [[u8; 3]]>,
+    face_rgb: Option<&'a [[u8; 3]]>,
+    vertex_label: Option<&'a [u32]>,
+    face_label: Option<&'a [u32]>,
+}
+
+/// Binary little-endian PLY: vertex `x y z [label] [red green blue]`, face
+/// `vertex_indices [label] [red green blue]`.
+fn write(mesh: &Mesh, x: &Extras) -> Vec<u8> {
+    const RGB: &str = "property uchar red\nproperty uchar green\nproperty uchar blue\n";
     let mut h = format!("ply\nformat binary_little_endian 1.0\ncomment written by smcmr\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n", mesh.n_vertices());
-    if vertex_rgb.is_some() {
-        h.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
+    if x.vertex_label.is_some() {
+        h.push_str("property int label\n");
+    }
+    if x.vertex_rgb.is_some() {
+        h.push_str(RGB);
     }
     h.push_str(&format!(
         "element face {}\nproperty list uchar int vertex_indices\n",
         mesh.n_triangles()
     ));
-    if face_rgb.is_some() {
-        h.push_str("property uchar red\nproperty uchar green\nproperty uchar blue\n");
+    if x.face_label.is_some() {
+        h.push_str("property int label\n");
+    }
+    if x.face_rgb.is_some() {
+        h.push_str(RGB);
     }
     h.push_str("end_header\n");
     let mut out = h.into_bytes();
-    out.reserve(mesh.n_vertices() * 15 + mesh.n_triangles() * 16);
+    out.reserve(mesh.n_vertices() * 19 + mesh.n_triangles() * 20);
     for (i, v) in mesh.vertices.iter().enumerate() {
         for c in v {
             out.extend_from_slice(&(*c as f32).to_le_bytes());
         }
-        if let Some(col) = vertex_rgb {
+        if let Some(l) = x.vertex_label {
+            out.extend_from_slice(&(l[i] as i32).to_le_bytes());
+        }
+        if let Some(col) = x.vertex_rgb {
             out.extend_from_slice(&col[i]);
         }
     }
@@ -195,11 +296,14 @@ pub fn to_bytes(
         for &i in tri {
             out.extend_from_slice(&(i as i32).to_le_bytes());
         }
-        if let Some(col) = face_rgb {
+        if let Some(l) = x.face_label {
+            out.extend_from_slice(&(l[t] as i32).to_le_bytes());
+        }
+        if let Some(col) = x.face_rgb {
             out.extend_from_slice(&col[t]);
         }
     }
-    Ok(out)
+    out
 }
 
 #[cfg(test)]
@@ -226,6 +330,71 @@ mod tests {
         let back = parse("q.ply", &b).unwrap();
         assert_eq!(back.vertices, m.vertices);
         assert_eq!(back.triangles, m.triangles);
+    }
+
+    /// The `label` (int) property of every element named `element`, read with ply-rs-bw
+    /// directly (the crate's reader keeps geometry only).
+    fn labels(bytes: &[u8], element: &str) -> Vec<i32> {
+        let parser = Parser::<DefaultElement>::new();
+        let ply = parser.read_ply(&mut std::io::Cursor::new(bytes)).unwrap();
+        ply.payload[element]
+            .iter()
+            .map(|e| match e["label"] {
+                Property::Int(l) => l,
+                ref p => panic!("label is {p:?}, not int"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn labelled_round_trip_keeps_geometry_labels_and_one_colour_per_part() {
+        let m = quad();
+        let pal = [[10, 20, 30], [200, 100, 0], [1, 2, 3]];
+        let b = to_bytes_labelled(&m, Some(&[0, 1, 1, 0]), &[2, 0], &pal).unwrap();
+        let head =
+            String::from_utf8_lossy(&b[..b.windows(10).position(|w| w == b"end_header").unwrap()])
+                .to_string();
+        let face = &head[head.find("element face").unwrap()..];
+        assert!(
+            face.contains("property int label\nproperty uchar red"),
+            "{head}"
+        );
+        assert!(
+            !head[..head.find("element face").unwrap()].contains("red"),
+            "{head}"
+        );
+        let back = parse("l.ply", &b).unwrap();
+        assert_eq!(back.vertices, m.vertices);
+        assert_eq!(back.triangles, m.triangles);
+        assert_eq!(labels(&b, "face"), vec![2, 0]);
+        assert_eq!(labels(&b, "vertex"), vec![0, 1, 1, 0]);
+        let parser = Parser::<DefaultElement>::new();
+        let ply = parser.read_ply(&mut std::io::Cursor::new(&b)).unwrap();
+        let red: Vec<_> = ply.payload["face"]
+            .iter()
+            .map(|e| e["red"].clone())
+            .collect();
+        assert_eq!(red, vec![Property::UChar(1), Property::UChar(10)]);
+        let without = to_bytes_labelled(&m, None, &[0, 0], &pal).unwrap();
+        assert!(!String::from_utf8_lossy(&without).contains(
+            "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty int"
+        ));
+        assert_eq!(parse("w.ply", &without).unwrap().triangles, m.triangles);
+    }
+
+    #[test]
+    fn labelled_writer_rejects_mismatches() {
+        let m = quad();
+        let pal = [[0u8; 3]; 2];
+        for (v, f) in [
+            (None, &[0u32][..]),
+            (Some(&[0u32; 3][..]), &[0, 1][..]),
+            (None, &[0, 2][..]),
+            (Some(&[0, 0, 0, u32::MAX][..]), &[0, 1][..]),
+        ] {
+            let e = to_bytes_labelled(&m, v, f, &pal).unwrap_err().to_string();
+            assert!(e.starts_with("<ply writer>: "), "{e}");
+        }
     }
 
     #[test]
