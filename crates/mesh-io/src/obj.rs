@@ -1,8 +1,10 @@
-//! Wavefront OBJ reading (through `tobj`) and writing.
+//! Wavefront OBJ reading (through `tobj`) and writing, plain or one group per part.
 //!
 //! All objects/groups of the file are concatenated into one mesh; polygons are
 //! fan-triangulated here (not by tobj) so each triangle keeps its input face index.
-//! Texture coordinates, normals and materials are ignored.
+//! Texture coordinates, normals and materials are ignored. tobj gives every group its own
+//! copy of the vertices it uses, so reading a file with several groups (such as
+//! [`to_parts`] writes) duplicates the vertices shared by two groups.
 
 use crate::error::MeshError;
 use crate::Mesh;
@@ -92,6 +94,92 @@ pub fn to_string(mesh: &Mesh) -> String {
     s
 }
 
+/// A grouped OBJ and, when colours were given, its material library.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjFiles {
+    /// The `.obj` text.
+    pub obj: String,
+    /// The `.mtl` text, to be written next to the `.obj` under the file name it names.
+    pub mtl: Option<String>,
+}
+
+/// Serialises a segmented mesh as OBJ with one group per part: all vertices once (as
+/// [`to_string`] writes them, full `f64` round-trip precision), then for each label `N`
+/// present, in increasing order, `g part_N` and the triangles with that label in mesh
+/// order (1-based indices into the shared vertex list).
+///
+/// With `mtl = Some((file_name, part_rgb))` the OBJ starts with `mtllib file_name`, each
+/// group also has `usemtl part_N`, and [`ObjFiles::mtl`] holds one `newmtl part_N` with
+/// diffuse colour `Kd = part_rgb[N] / 255` per label present; `file_name` is a bare file
+/// name (no folder), resolved by viewers relative to the `.obj`.
+///
+/// # Errors
+/// [`MeshError::Invalid`] (file `<obj writer>`) when `face_labels` does not have one entry
+/// per triangle, a label present has no colour in `part_rgb`, or `file_name` is empty,
+/// contains a path separator or whitespace.
+pub fn to_parts(
+    mesh: &Mesh,
+    face_labels: &[u32],
+    mtl: Option<(&str, &[[u8; 3]])>,
+) -> Result<ObjFiles, MeshError> {
+    use std::collections::BTreeMap;
+    use std::fmt::Write;
+    let bad = |what: String| Err(MeshError::invalid("<obj writer>", what));
+    if face_labels.len() != mesh.n_triangles() {
+        return bad(format!(
+            "{} face labels for {} triangles",
+            face_labels.len(),
+            mesh.n_triangles()
+        ));
+    }
+    let mut parts: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+    for (t, &l) in face_labels.iter().enumerate() {
+        parts.entry(l).or_default().push(t);
+    }
+    let mut s = String::with_capacity(mesh.n_vertices() * 40 + mesh.n_triangles() * 24 + 64);
+    let mut lib = None;
+    if let Some((file_name, rgb)) = mtl {
+        if file_name.is_empty()
+            || file_name.contains(['/', '\\'])
+            || file_name.chars().any(char::is_whitespace)
+        {
+            return bad(format!("'{file_name}' is not a bare material file name"));
+        }
+        let mut m = String::from("# written by smcmr: one material per part\n");
+        for &l in parts.keys() {
+            let Some(c) = rgb.get(l as usize) else {
+                return bad(format!(
+                    "label {l} has no colour ({} colours given)",
+                    rgb.len()
+                ));
+            };
+            let _ = writeln!(
+                m,
+                "newmtl part_{l}\nKd {} {} {}",
+                c[0] as f64 / 255.0,
+                c[1] as f64 / 255.0,
+                c[2] as f64 / 255.0
+            );
+        }
+        let _ = writeln!(s, "mtllib {file_name}");
+        lib = Some(m);
+    }
+    for v in &mesh.vertices {
+        let _ = writeln!(s, "v {} {} {}", v[0], v[1], v[2]);
+    }
+    for (l, tris) in &parts {
+        let _ = writeln!(s, "g part_{l}");
+        if lib.is_some() {
+            let _ = writeln!(s, "usemtl part_{l}");
+        }
+        for &t in tris {
+            let t = mesh.triangles[t];
+            let _ = writeln!(s, "f {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+        }
+    }
+    Ok(ObjFiles { obj: s, mtl: lib })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -105,6 +193,109 @@ mod tests {
         let back = parse("q.obj", to_string(&m).as_bytes()).unwrap();
         assert_eq!(back.vertices, m.vertices);
         assert_eq!(back.triangles, m.triangles);
+    }
+
+    /// Two tetrahedra glued at vertex 3 (7 vertices, 8 triangles), labels 4 and 1 with
+    /// part 4 interleaved with part 1 in triangle order.
+    fn two_parts() -> (Mesh, Vec<u32>) {
+        let v = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.25, 0.25, 1.0 / 3.0],
+            [0.1, 0.2, 2.0],
+            [1.0, 0.3, 2.0],
+            [0.0, 1.0, 2.5],
+        ];
+        let t = vec![
+            [0, 2, 1],
+            [3, 4, 5],
+            [0, 1, 3],
+            [3, 5, 6],
+            [1, 2, 3],
+            [3, 6, 4],
+            [2, 0, 3],
+            [4, 6, 5],
+        ];
+        (
+            Mesh::from_triangles(v, t).unwrap(),
+            vec![4, 1, 4, 1, 4, 1, 4, 1],
+        )
+    }
+
+    #[test]
+    fn parts_are_groups_with_their_faces_and_materials_in_tobj() {
+        let (m, labels) = two_parts();
+        let mut pal = vec![[0u8; 3]; 5];
+        pal[1] = [255, 0, 51];
+        pal[4] = [0, 255, 102];
+        let files = to_parts(&m, &labels, Some(("parts.mtl", &pal))).unwrap();
+        let mtl = files.mtl.clone().unwrap();
+        assert!(files.obj.starts_with("mtllib parts.mtl\n"));
+        let opts = tobj::LoadOptions {
+            triangulate: false,
+            single_index: false,
+            ..Default::default()
+        };
+        let (models, mats) =
+            tobj::load_obj_buf(&mut std::io::Cursor::new(&files.obj), &opts, |p| {
+                assert_eq!(p, std::path::Path::new("parts.mtl"));
+                tobj::load_mtl_buf(&mut std::io::Cursor::new(&mtl))
+            })
+            .unwrap();
+        let mats = mats.unwrap();
+        let names: Vec<&str> = models.iter().map(|m| m.name.as_str()).collect();
+        assert_eq!(names, ["part_1", "part_4"]);
+        for model in &models {
+            let l: u32 = model.name["part_".len()..].parse().unwrap();
+            let want: Vec<[u32; 3]> = (0..m.n_triangles())
+                .filter(|&t| labels[t] == l)
+                .map(|t| m.triangles[t])
+                .collect();
+            let mm = &model.mesh;
+            assert_eq!(mm.indices.len(), 3 * want.len());
+            // Each corner's position is the original vertex's, exactly.
+            for (k, tri) in want.iter().enumerate() {
+                for c in 0..3 {
+                    let i = mm.indices[3 * k + c] as usize;
+                    assert_eq!(
+                        &mm.positions[3 * i..3 * i + 3],
+                        &m.vertices[tri[c] as usize]
+                    );
+                }
+            }
+            let mat = &mats[mm.material_id.unwrap()];
+            assert_eq!(mat.name, model.name);
+            let d = mat.diffuse.unwrap();
+            let c = pal[l as usize];
+            assert_eq!(
+                d,
+                [
+                    c[0] as f64 / 255.0,
+                    c[1] as f64 / 255.0,
+                    c[2] as f64 / 255.0
+                ]
+            );
+        }
+        // Without colours: same groups, no material library.
+        let plain = to_parts(&m, &labels, None).unwrap();
+        assert!(plain.mtl.is_none());
+        assert!(!plain.obj.contains("mtllib") && !plain.obj.contains("usemtl"));
+        let back = parse("p.obj", plain.obj.as_bytes()).unwrap();
+        assert_eq!(back.n_triangles(), 8);
+        // The shared vertex 3 is duplicated, one copy per group (see the module doc).
+        assert_eq!(back.n_vertices(), 8);
+    }
+
+    #[test]
+    fn parts_writer_rejects_mismatches() {
+        let (m, labels) = two_parts();
+        let pal = [[0u8; 3]; 5];
+        let e = |r: Result<ObjFiles, MeshError>| r.unwrap_err().to_string();
+        assert!(e(to_parts(&m, &labels[1..], None)).contains("7 face labels for 8 triangles"));
+        assert!(e(to_parts(&m, &labels, Some(("a.mtl", &pal[..4])))).contains("label 4"));
+        assert!(e(to_parts(&m, &labels, Some(("d/a.mtl", &pal)))).contains("bare"));
+        assert!(e(to_parts(&m, &labels, Some(("a b.mtl", &pal)))).contains("bare"));
     }
 
     #[test]
