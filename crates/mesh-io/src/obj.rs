@@ -256,12 +256,9 @@ mod tests {
             assert_eq!(mm.indices.len(), 3 * want.len());
             // Each corner's position is the original vertex's, exactly.
             for (k, tri) in want.iter().enumerate() {
-                for c in 0..3 {
+                for (c, &v) in tri.iter().enumerate() {
                     let i = mm.indices[3 * k + c] as usize;
-                    assert_eq!(
-                        &mm.positions[3 * i..3 * i + 3],
-                        &m.vertices[tri[c] as usize]
-                    );
+                    assert_eq!(&mm.positions[3 * i..3 * i + 3], &m.vertices[v as usize]);
                 }
             }
             let mat = &mats[mm.material_id.unwrap()];
