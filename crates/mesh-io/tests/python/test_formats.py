@@ -1,0 +1,175 @@
+"""Cross-checks mesh-io's writers against the readers people open the files with.
+
+The files come from `cargo run -p mesh-io --example write_formats -- DIR` (run here into a
+temporary folder), or from an existing DIR named by SMCMR_FORMATS_DIR. The constants below
+are the example's, restated here so that the check does not trust the writer's own output.
+
+Needs: pytest, numpy, and for each group of checks its package (meshio, vtk, trimesh);
+a missing package skips its checks only.
+
+    pip install meshio==5.3.5 vtk trimesh pytest
+    pytest crates/mesh-io/tests/python/test_formats.py
+"""
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+np = pytest.importorskip("numpy")
+
+ROOT = Path(__file__).resolve().parents[4]
+
+VERTICES = np.array(
+    [
+        [1.5, 0.0, 0.0],
+        [-1.5, 0.0, 0.0],
+        [0.0, 1.25, 0.0],
+        [0.0, -1.25, 0.0],
+        [0.0, 0.0, 2.0],
+        [0.0, 0.0, -0.5],
+    ]
+)
+TRIANGLES = np.array(
+    [[0, 2, 4], [2, 1, 4], [1, 3, 4], [3, 0, 4], [2, 0, 5], [1, 2, 5], [3, 1, 5], [0, 3, 5]]
+)
+FACE_LABELS = np.array([0, 0, 1, 1, 2, 2, 2, 2])
+VERTEX_LABELS = np.array([0, 1, 0, 1, 0, 2])
+PART_RGB = np.array([[31, 119, 180], [255, 127, 14], [44, 160, 44]])
+N_PARTS = 3
+
+
+@pytest.fixture(scope="session")
+def files(tmp_path_factory):
+    given = os.environ.get("SMCMR_FORMATS_DIR")
+    if given:
+        d = Path(given)
+    else:
+        if shutil.which("cargo") is None:
+            pytest.skip("cargo not found and SMCMR_FORMATS_DIR not set")
+        d = tmp_path_factory.mktemp("formats")
+        subprocess.run(
+            ["cargo", "run", "-q", "-j", "1", "-p", "mesh-io", "--example", "write_formats", "--", str(d)],
+            cwd=ROOT,
+            check=True,
+        )
+    for name in ["octa.vtp", "octa.ply", "octa.obj", "octa.mtl"]:
+        assert (d / name).is_file(), f"{name} missing in {d}"
+    return d
+
+
+def assert_integer_equal(got, want):
+    got = np.asarray(got)
+    assert np.issubdtype(got.dtype, np.integer), got.dtype
+    np.testing.assert_array_equal(got.ravel(), want)
+
+
+# --- VTK XML PolyData -------------------------------------------------------------------
+
+
+def test_vtk_reads_vtp_geometry_and_integer_labels(files):
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    r = vtk.vtkXMLPolyDataReader()
+    r.SetFileName(str(files / "octa.vtp"))
+    r.Update()
+    assert r.GetErrorCode() == 0
+    p = r.GetOutput()
+    assert (p.GetNumberOfPoints(), p.GetNumberOfCells()) == (6, 8)
+    np.testing.assert_array_equal(vtk_to_numpy(p.GetPoints().GetData()), VERTICES)
+    polys = p.GetPolys()
+    np.testing.assert_array_equal(vtk_to_numpy(polys.GetConnectivityArray()), TRIANGLES.ravel())
+    np.testing.assert_array_equal(vtk_to_numpy(polys.GetOffsetsArray()), np.arange(0, 25, 3))
+
+    label = p.GetCellData().GetArray("label")
+    assert label.GetDataTypeAsString() == "int"
+    assert_integer_equal(vtk_to_numpy(label), FACE_LABELS)
+    vlabel = p.GetPointData().GetArray("vertex_label")
+    assert vlabel.GetDataTypeAsString() == "int"
+    assert_integer_equal(vtk_to_numpy(vlabel), VERTEX_LABELS)
+
+    height = p.GetPointData().GetArray("height")
+    assert height.GetDataTypeAsString() == "double"
+    np.testing.assert_array_equal(vtk_to_numpy(height), VERTICES[:, 2])
+    xy = p.GetPointData().GetArray("xy")
+    assert xy.GetNumberOfComponents() == 2
+    np.testing.assert_array_equal(vtk_to_numpy(xy), VERTICES[:, :2])
+    # The colour-bar range ParaView would show is the integer label range.
+    assert label.GetRange() == (0.0, N_PARTS - 1.0)
+
+
+def test_meshio_vtp(files):
+    meshio = pytest.importorskip("meshio")
+    try:
+        m = meshio.read(files / "octa.vtp")
+    except meshio.ReadError as e:
+        # meshio 5.3.5 has no PolyData reader (it deduces no format from '.vtp', and its
+        # VTU reader rejects type="PolyData").
+        pytest.skip(f"meshio {meshio.__version__} cannot read .vtp: {e}")
+    np.testing.assert_array_equal(m.points, VERTICES)
+    assert_integer_equal(m.cell_data["label"][0], FACE_LABELS)
+    assert_integer_equal(m.point_data["vertex_label"], VERTEX_LABELS)
+
+
+# --- PLY ----------------------------------------------------------------------------------
+
+
+def test_trimesh_ply_has_one_colour_per_part_and_integer_labels(files):
+    trimesh = pytest.importorskip("trimesh")
+    t = trimesh.load(files / "octa.ply", process=False)
+    np.testing.assert_array_equal(t.vertices, VERTICES)
+    np.testing.assert_array_equal(t.faces, TRIANGLES)
+    assert t.visual.kind == "face"
+    colours = np.asarray(t.visual.face_colors)[:, :3]
+    assert len(np.unique(colours, axis=0)) == N_PARTS
+    np.testing.assert_array_equal(colours, PART_RGB[FACE_LABELS])
+    raw = t.metadata["_ply_raw"]
+    assert_integer_equal(raw["face"]["data"]["label"], FACE_LABELS)
+    assert_integer_equal(raw["vertex"]["data"]["label"], VERTEX_LABELS)
+
+
+def test_meshio_ply(files):
+    meshio = pytest.importorskip("meshio")
+    try:
+        m = meshio.read(files / "octa.ply")
+    except TypeError as e:
+        # meshio 5.3.5's binary PLY reader takes one value per scalar face property (it
+        # indexes [0] after reading a single item), so any per-face property, colour or
+        # label, fails with "object of type 'numpy.int32' has no len()".
+        pytest.xfail(f"meshio {meshio.__version__} binary PLY face properties: {e}")
+    np.testing.assert_array_equal(m.points, VERTICES)
+    np.testing.assert_array_equal(m.cells_dict["triangle"], TRIANGLES)
+    assert_integer_equal(m.cell_data["label"][0], FACE_LABELS)
+    assert_integer_equal(m.point_data["label"], VERTEX_LABELS)
+
+
+# --- OBJ ----------------------------------------------------------------------------------
+
+
+def test_meshio_obj_has_one_block_per_part(files):
+    meshio = pytest.importorskip("meshio")
+    m = meshio.read(files / "octa.obj")
+    np.testing.assert_array_equal(m.points, VERTICES)
+    assert len(m.cells) == N_PARTS
+    for part, block in enumerate(m.cells):
+        assert block.type == "triangle"
+        np.testing.assert_array_equal(block.data, TRIANGLES[FACE_LABELS == part])
+    for part, ids in enumerate(m.cell_data["obj:group_ids"]):
+        assert_integer_equal(ids, np.full((FACE_LABELS == part).sum(), part))
+
+
+def test_trimesh_obj_has_one_coloured_geometry_per_part(files):
+    trimesh = pytest.importorskip("trimesh")
+    scene = trimesh.load(files / "octa.obj", process=False)
+    assert sorted(scene.geometry) == [f"part_{k}" for k in range(N_PARTS)]
+    for k in range(N_PARTS):
+        g = scene.geometry[f"part_{k}"]
+        want = TRIANGLES[FACE_LABELS == k]
+        assert len(g.faces) == len(want)
+        # Same corner positions, face by face, in mesh order.
+        np.testing.assert_array_equal(g.vertices[g.faces], VERTICES[want])
+        diffuse = np.asarray(g.visual.material.diffuse)[:3]
+        np.testing.assert_array_equal(diffuse, PART_RGB[k])
