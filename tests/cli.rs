@@ -161,7 +161,8 @@ fn bad_input_is_one_line_and_no_output() {
             write(&d, "huge2.off", b"OFF\n2000000000 4000000000 0\n0 0 0\n"),
             "truncated",
         ),
-        (write(&d, "mesh.stl", b"solid"), "unknown mesh extension"),
+        (write(&d, "mesh.xyz", b"solid"), "unknown mesh extension"),
+        (write(&d, "mesh.stl", b"solid"), "mesh.stl: line 1"),
         (d.display().to_string(), "is a directory"),
         (d.join("missing.off").display().to_string(), "missing.off"),
     ];
@@ -309,7 +310,7 @@ fn stages_chain_through_artifacts_and_export() {
         ms,
         "--curvature",
         &p("H.art"),
-        "-k",
+        "--eigs",
         "8",
         "-o",
         &p("E.art")
@@ -575,4 +576,307 @@ fn ray_backend_embree_works_or_says_how_to_get_it() {
         .iter()
         .zip(&b)
         .all(|(x, y)| (x - y).abs() <= 1e-3 * y.abs()));
+}
+
+/// The embedded snowman as a file, for tests that need a path.
+fn snowman_file(d: &Path) -> String {
+    let (m, _) = pipeline::embedded::default_mesh();
+    write(d, "snow.off", mesh_io::off::to_string(&m).as_bytes())
+}
+
+fn usage_error(o: &Output, needle: &str) {
+    assert_eq!(o.status.code(), Some(2), "not a usage error: {}", stderr(o));
+    assert!(stderr(o).contains(needle), "{}", stderr(o));
+}
+
+#[test]
+fn k_means_parts_everywhere_and_the_two_sigmas_have_two_names() {
+    let d = tmp("names");
+    let ms = snowman_file(&d);
+    let e = d.join("E.art").display().to_string();
+    // -k is no longer the eigenpair count of `spectra`; --eigs is
+    usage_error(&run(&["spectra", &ms, "-k", "8", "-o", &e]), "'-k'");
+    assert!(run(&["spectra", &ms, "--eigs", "6", "-o", &e])
+        .status
+        .success());
+    // --sigma is gone: the affinity's and the boundary weights' sigma have their own flags
+    usage_error(&run(&["segment", &ms, "--sigma", "5"]), "--sigma");
+    let o = d.join("o").display().to_string();
+    assert!(run(&[
+        "segment",
+        &ms,
+        "--boundary-sigma",
+        "5",
+        "--affinity-sigma",
+        "0.4",
+        "--seg-only",
+        "-o",
+        &o
+    ])
+    .status
+    .success());
+}
+
+#[test]
+fn flags_that_do_not_apply_are_errors_that_say_why() {
+    let d = tmp("inapplicable");
+    let ms = snowman_file(&d);
+    let o = d.join("o").display().to_string();
+    let seg = |extra: &[&str]| {
+        let mut a = vec!["segment", ms.as_str(), "--seg-only", "-o", o.as_str()];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    fails_with(&seg(&["--rays", "10"]), "--rays has no effect here");
+    fails_with(
+        &seg(&["--feature", "sdf", "-d", "3"]),
+        "-d has no effect here",
+    );
+    fails_with(
+        &seg(&["--feature", "sdf", "--affinity-sigma", "0.3"]),
+        "--affinity-sigma has no effect here",
+    );
+    fails_with(&seg(&["--seeds", "1,2"]), "--method seeded only");
+    fails_with(
+        &seg(&["--method", "dp", "-d", "1", "--restarts", "3"]),
+        "k-means only",
+    );
+    fails_with(
+        &seg(&["--outer", "5", "--scheme", "exact"]),
+        "--scheme irls only",
+    );
+    fails_with(&seg(&["--max-iter", "5"]), "--scheme pfb and exact only");
+    fails_with(
+        &seg(&["--cleanup", "none", "--min-area", "0.1"]),
+        "--min-area has no effect here",
+    );
+    // cluster from a given u*: no step-1 flag applies; from the mesh alone, the feature's do
+    let u = d.join("U.art").display().to_string();
+    assert!(run(&["solve", &ms, "-o", &u]).status.success());
+    let l = d.join("L.art").display().to_string();
+    fails_with(
+        &run(&["cluster", &ms, "--u", &u, "--alpha", "99", "-o", &l]),
+        "--alpha has no effect here",
+    );
+    fails_with(
+        &run(&["cluster", &ms, "--alpha", "99", "--rays", "3", "-o", &l]),
+        "--rays has no effect here",
+    );
+    fails_with(
+        &run(&["solve", &ms, "--spectra", &u, "-o", &l]),
+        "expected a spectra artifact",
+    );
+    // nothing was written by a refused request
+    assert!(!Path::new(&l).exists());
+}
+
+#[test]
+fn seeded_clustering_takes_k_from_the_seeds() {
+    let d = tmp("seeded");
+    let ms = snowman_file(&d);
+    let o = d.join("o");
+    let os = o.display().to_string();
+    fails_with(
+        &run(&[
+            "segment", &ms, "--method", "seeded", "--seeds", "1,2", "-k", "4", "-o", &os,
+        ]),
+        "2 seeds given, but K = 4",
+    );
+    let r = run(&[
+        "segment",
+        &ms,
+        "--method",
+        "seeded",
+        "--seeds",
+        "0,700,1400",
+        "-o",
+        &os,
+    ]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("snow.json")).unwrap()).unwrap();
+    assert_eq!(rec["k"], 3);
+}
+
+#[test]
+fn a_part_count_other_than_k_is_said() {
+    let d = tmp("count");
+    let o = d.join("o").display().to_string();
+    // the snowman has three balls: twelve parts over 1 % of the area each are not there
+    let r = run(&["segment", "-k", "12", "--seg-only", "-o", &o]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let out = stderr(&r);
+    let seg = std::fs::read_to_string(d.join("o").join("snowman.seg")).unwrap();
+    let parts: std::collections::BTreeSet<&str> = seg.lines().collect();
+    if parts.len() != 12 {
+        assert!(
+            out.contains(&format!("{} parts for K = 12", parts.len())),
+            "{out}"
+        );
+    } else {
+        assert!(!out.contains("parts for K"), "{out}");
+    }
+}
+
+#[test]
+fn verbosity_levels_differ() {
+    let d = tmp("verbose");
+    let o = d.join("o").display().to_string();
+    let v = stderr(&run(&["-v", "segment", "--seg-only", "-o", &o]));
+    let vv = stderr(&run(&["-vv", "segment", "--seg-only", "-o", &o]));
+    // -v: one timestamped line per stage; -vv: also the solver's per-channel log
+    let stage_line = |s: &str, stage: &str| {
+        s.lines().any(|l| {
+            l.len() > 13
+                && l.as_bytes()[2] == b':'
+                && l.as_bytes()[8] == b'.'
+                && l.contains(&format!(": {stage}"))
+        })
+    };
+    for st in [
+        "curvature",
+        "affinity",
+        "spectra",
+        "solve",
+        "cluster",
+        "labels",
+    ] {
+        assert!(stage_line(&v, st), "-v lacks the {st} line:\n{v}");
+    }
+    assert!(!v.contains("solve channel"), "{v}");
+    assert!(vv.contains("solve channel 0:"), "{vv}");
+}
+
+#[test]
+fn every_stage_runs_from_the_mesh_alone() {
+    let d = tmp("alone");
+    let ms = snowman_file(&d);
+    let cache = d.join("cache").display().to_string();
+    for (stage, extra) in [
+        ("curvature", vec![]),
+        ("affinity", vec![]),
+        ("spectra", vec!["--eigs", "6"]),
+        ("sdf", vec!["--rays", "8"]),
+        ("solve", vec!["-d", "4"]),
+        ("cluster", vec!["-k", "3"]),
+    ] {
+        let out = d.join(format!("{stage}.art")).display().to_string();
+        let mut a = vec![
+            stage,
+            ms.as_str(),
+            "-o",
+            out.as_str(),
+            "--cache",
+            cache.as_str(),
+        ];
+        a.extend(extra);
+        let r = run(&a);
+        assert!(r.status.success(), "{stage}: {}", stderr(&r));
+        let art = artifact::Artifact::read(Path::new(&out)).unwrap();
+        let want = if stage == "cluster" { "labels" } else { stage };
+        assert_eq!(art.header.stage, want);
+    }
+    // solve in SDF mode from the mesh alone, then the same from the cached SDF
+    let u = d.join("usdf.art").display().to_string();
+    assert!(run(&[
+        "solve",
+        &ms,
+        "--feature",
+        "sdf",
+        "-o",
+        &u,
+        "--cache",
+        &cache
+    ])
+    .status
+    .success());
+}
+
+#[test]
+fn records_hold_every_effective_parameter() {
+    let d = tmp("records");
+    let o = d.join("o");
+    let r = run(&["segment", "--feature", "sdf", "-o", o.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("snowman.json")).unwrap()).unwrap();
+    for n in pipeline::params::NAMES {
+        assert!(
+            !rec["params"][*n].is_null(),
+            "params.{n} is null: {}",
+            rec["params"]
+        );
+    }
+    assert_eq!(rec["params"]["alpha"], 1.0);
+    assert_eq!(rec["params"]["method"], "dp");
+    assert_eq!(rec["params"]["cleanup"], "k");
+    assert_eq!(rec["params"]["k"], 3);
+}
+
+#[test]
+fn provenance_holds_effective_parameters_and_manifests_warn_on_unread_ones() {
+    let d = tmp("prov");
+    let m = demo_manifest(&d, &d.join("cache"), "res");
+    // a parameter no variant reads is a warning in a manifest (an error on the command line)
+    let text = std::fs::read_to_string(&m)
+        .unwrap()
+        .replace("[params]\nd = 3\n", "[params]\nd = 3\nrays = 12\n");
+    std::fs::write(&m, text).unwrap();
+    let r = run(&["run", m.to_str().unwrap()]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    assert!(
+        stderr(&r).contains("warning: [params] rays has no effect here"),
+        "{}",
+        stderr(&r)
+    );
+    let prov: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("res/provenance.json")).unwrap())
+            .unwrap();
+    let vars = prov["variants"].as_array().unwrap();
+    assert_eq!(vars.len(), 4);
+    for v in vars {
+        for n in pipeline::params::NAMES {
+            assert!(
+                !v["params"][*n].is_null(),
+                "{}: params.{n} is null",
+                v["name"]
+            );
+        }
+    }
+}
+
+#[test]
+fn psb_k_fixes_k_for_every_mesh() {
+    let Some(psb) = std::env::var_os("SMCMR_PSB")
+        .map(PathBuf::from)
+        .filter(|p| p.join("off").is_dir())
+    else {
+        eprintln!("skipped: SMCMR_PSB is not set to the unpacked benchmark");
+        return;
+    };
+    let d = tmp("psbk");
+    let out = d.join("o");
+    let r = run(&[
+        "-q",
+        "psb",
+        "--psb",
+        psb.to_str().unwrap(),
+        "--ids",
+        "3,18",
+        "-k",
+        "5",
+        "--feature",
+        "sdf",
+        "--no-eval",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", stderr(&r));
+    let t = std::fs::read_to_string(out.join("base/per_mesh.tsv")).unwrap();
+    let ks: Vec<&str> = t
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').nth(2).unwrap())
+        .collect();
+    assert_eq!(ks, ["5", "5"], "{t}");
 }

@@ -170,6 +170,12 @@ pub struct Header {
     pub digest: String,
     /// Free metadata (logs, timings, warnings).
     pub meta: serde_json::Value,
+    /// The cache key this artifact was computed for (hex blake3 of stage, version,
+    /// parameters and inputs; empty outside a cache). A cache trusts an entry only when
+    /// this equals the key it asked for: the payload digest proves the file intact, the key
+    /// proves it is the right one.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub key: String,
 }
 
 /// Who made an artifact and from what: everything in a [`Header`] but the payload facts.
@@ -185,6 +191,8 @@ pub struct Provenance {
     pub inputs: Vec<String>,
     /// Metadata.
     pub meta: serde_json::Value,
+    /// The cache key ([`Header::key`]; empty outside a cache).
+    pub key: String,
 }
 
 /// An artifact in memory.
@@ -218,6 +226,7 @@ impl Artifact {
             payload_len: bytes.len() as u64,
             digest: digest_bytes(&bytes),
             meta: prov.meta,
+            key: prov.key,
         };
         Ok(Artifact { header, payload })
     }
@@ -339,6 +348,7 @@ mod tests {
                 params: serde_json::json!({"z": 1, "a": 2}),
                 inputs: vec!["00".into()],
                 meta: serde_json::json!({}),
+                key: String::new(),
             },
             Payload::Field(f),
         )

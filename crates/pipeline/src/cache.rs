@@ -1,12 +1,17 @@
 //! The content-addressed artifact cache.
 //!
 //! A stage's key is `blake3(stage name, stage version, canonical parameters, input
-//! digests)`. With a cache directory, an artifact is stored as `DIR/<key>.art`; a stage runs
-//! only when its key is missing (or the stored file fails its digest check, which is
-//! reported and rebuilt). Entries are written atomically, so concurrent processes sharing
-//! one directory never see half-written files: both compute the same bytes and the last
-//! rename wins. Without a directory every stage simply runs.
+//! digests)`. With a cache directory, an artifact is stored as `DIR/<key>.art` with the key
+//! in its header; a stage runs only when its key is missing. An entry is used only when it
+//! passes its digest check (the file is intact) **and** its header holds the key that was
+//! asked for (the file is the right one: a stale, copied or misplaced entry on a shared file
+//! system fails this); otherwise it is reported, recomputed and replaced. Entries are
+//! written atomically, so concurrent processes sharing one directory never see half-written
+//! files: both compute the same bytes and the last rename wins. A failure to write an entry
+//! (full disk, read-only folder) is a warning: the run carries on uncached. Without a
+//! directory every stage simply runs.
 
+use crate::error::{Error, Result};
 use artifact::{Artifact, Payload, Provenance};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -69,14 +74,11 @@ impl Stats {
     }
 }
 
-/// Prefix of the error a dry cache returns for a missing entry (followed by the stage).
-pub const MISSING: &str = "not in cache: ";
-
 /// The cache: an optional directory plus counters.
 #[derive(Default, Debug)]
 pub struct Cache {
     dir: Option<PathBuf>,
-    /// A dry cache never computes: a missing entry is an error starting with [`MISSING`].
+    /// A dry cache never computes: a missing entry is [`Error::NotCached`].
     pub dry: bool,
     /// Every key looked up (for `smcmr clean`).
     pub touched: Mutex<std::collections::BTreeSet<String>>,
@@ -85,7 +87,8 @@ pub struct Cache {
     in_flight: Mutex<std::collections::HashMap<String, std::sync::Arc<Mutex<()>>>>,
     /// Execution counts.
     pub stats: Stats,
-    /// Warnings about damaged entries (printed by the caller).
+    /// Warnings about damaged or mismatched entries and failed writes (printed by the
+    /// caller).
     pub warnings: Mutex<Vec<String>>,
 }
 
@@ -127,10 +130,10 @@ impl Cache {
     ///
     /// # Errors
     /// The directory cannot be created.
-    pub fn new(dir: Option<&Path>) -> Result<Self, String> {
+    pub fn new(dir: Option<&Path>) -> Result<Self> {
         if let Some(d) = dir {
             std::fs::create_dir_all(d)
-                .map_err(|e| format!("{}: cannot create cache directory: {e}", d.display()))?;
+                .map_err(|e| Error::file(d, format!("cannot create cache directory: {e}")))?;
         }
         Ok(Cache {
             dir: dir.map(Path::to_path_buf),
@@ -146,13 +149,13 @@ impl Cache {
     pub fn clean(
         &self,
         keep: Option<&std::collections::BTreeSet<String>>,
-    ) -> Result<(usize, usize), String> {
+    ) -> Result<(usize, usize)> {
         let Some(dir) = &self.dir else {
             return Ok((0, 0));
         };
         let (mut removed, mut kept) = (0, 0);
-        for e in std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))? {
-            let p = e.map_err(|e| e.to_string())?.path();
+        for e in std::fs::read_dir(dir).map_err(|e| Error::file(dir, e))? {
+            let p = e.map_err(|e| Error::file(dir, e))?.path();
             let name = p
                 .file_name()
                 .and_then(|n| n.to_str())
@@ -161,7 +164,7 @@ impl Cache {
             let key = name.strip_suffix(".art");
             let temp = name.starts_with('.') && name.contains(".tmp");
             if temp || key.is_some_and(|k| keep.is_none_or(|s| !s.contains(k))) {
-                std::fs::remove_file(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+                std::fs::remove_file(&p).map_err(|e| Error::file(&p, e))?;
                 removed += 1;
             } else if key.is_some() {
                 kept += 1;
@@ -185,16 +188,25 @@ impl Cache {
         self.entry_path(&key.key()).is_some_and(|p| p.is_file())
     }
 
-    /// Returns the cached artifact for `key`, or runs `compute` and stores its result.
-    /// `compute` returns the payload and metadata.
+    fn warn(&self, w: String) {
+        if let Ok(mut ws) = self.warnings.lock() {
+            ws.push(w);
+        }
+    }
+
+    /// Returns the cached artifact for `key` and whether it came from the cache, or runs
+    /// `compute` (which returns the payload and the stage's metadata) and stores its
+    /// result. An entry that fails its digest check or holds another key is reported in
+    /// [`Cache::warnings`], counted in [`Stats::rebuilt`], recomputed and replaced.
     ///
     /// # Errors
-    /// Whatever `compute` returns, or a failure to write the entry.
-    pub fn get_or_compute(
+    /// Whatever `compute` returns; [`Error::NotCached`] from a dry cache. A failure to
+    /// *write* the entry is not an error: it is a warning, and the artifact is returned.
+    pub fn get_or_compute<M: serde::Serialize>(
         &self,
         key: StageKey,
-        compute: impl FnOnce() -> Result<(Payload, serde_json::Value), String>,
-    ) -> Result<Artifact, String> {
+        compute: impl FnOnce() -> Result<(Payload, M)>,
+    ) -> Result<(Artifact, bool)> {
         let k = key.key();
         if let Ok(mut t) = self.touched.lock() {
             t.insert(k.clone());
@@ -210,24 +222,36 @@ impl Cache {
         };
         if let Some(p) = self.entry_path(&k) {
             if p.is_file() {
-                match Artifact::read(&p) {
-                    Ok(a) => {
+                let problem = match Artifact::read(&p) {
+                    Ok(a) if a.header.key == k => {
                         self.stats.note(key.stage, false);
-                        return Ok(a);
+                        return Ok((a, true));
                     }
-                    Err(e) => {
-                        self.stats.rebuilt.fetch_add(1, Ordering::Relaxed);
-                        if let Ok(mut w) = self.warnings.lock() {
-                            w.push(format!("damaged cache entry rebuilt: {e}"));
-                        }
-                    }
-                }
+                    Ok(a) => format!(
+                        "{}: holds another entry (stage '{}' v{}, key {}) than the {} stage \
+                         asked for; recomputed",
+                        p.display(),
+                        a.header.stage,
+                        a.header.stage_version,
+                        if a.header.key.is_empty() {
+                            "none"
+                        } else {
+                            &a.header.key[..a.header.key.len().min(16)]
+                        },
+                        key.stage
+                    ),
+                    Err(e) => format!("damaged cache entry rebuilt: {e}"),
+                };
+                self.stats.rebuilt.fetch_add(1, Ordering::Relaxed);
+                self.warn(problem);
             }
         }
         if self.dry {
-            return Err(format!("{MISSING}{}", key.stage));
+            return Err(Error::NotCached { stage: key.stage });
         }
         let (payload, meta) = compute()?;
+        let meta = serde_json::to_value(meta)
+            .map_err(|e| Error::stage("cache", key.stage, format!("metadata: {e}")))?;
         let art = Artifact::new(
             Provenance {
                 stage: key.stage.to_string(),
@@ -235,14 +259,128 @@ impl Cache {
                 params: key.params,
                 inputs: key.inputs,
                 meta,
+                key: k.clone(),
             },
             payload,
-        )
-        .map_err(|e| e.to_string())?;
+        )?;
         if let Some(p) = self.entry_path(&k) {
-            art.write(&p).map_err(|e| e.to_string())?;
+            if let Err(e) = art.write(&p) {
+                self.warn(format!(
+                    "{e}; carrying on without caching this {} result",
+                    key.stage
+                ));
+            }
         }
         self.stats.note(key.stage, true);
-        Ok(art)
+        Ok((art, false))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::meta::NoMeta;
+    use artifact::{Domain, Labels};
+
+    fn key(stage: &'static str, k: usize) -> StageKey {
+        StageKey {
+            stage,
+            version: 1,
+            params: serde_json::json!({ "k": k }),
+            inputs: vec!["00".into()],
+        }
+    }
+
+    fn labels(n: u32) -> Payload {
+        Payload::Labels(Labels {
+            domain: Domain::Vertex,
+            labels: (0..n).collect(),
+        })
+    }
+
+    #[test]
+    fn every_swap_of_two_entries_is_detected_and_recomputed() {
+        let dir = std::env::temp_dir().join(format!("smcmr-cache-swap-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let keys: Vec<StageKey> = vec![
+            key("cluster", 3),
+            key("cluster", 4),
+            key("labels", 3),
+            key("labels", 4),
+            key("solve", 3),
+        ];
+        let payload = |i: usize| labels(10 + i as u32);
+        let fill = |c: &Cache| {
+            for (i, k) in keys.iter().enumerate() {
+                let (_, cached) = c
+                    .get_or_compute(k.clone(), || Ok((payload(i), NoMeta {})))
+                    .unwrap();
+                assert!(!cached);
+            }
+        };
+        for a in 0..keys.len() {
+            for b in a + 1..keys.len() {
+                let _ = std::fs::remove_dir_all(&dir);
+                let c = Cache::new(Some(&dir)).unwrap();
+                fill(&c);
+                let (pa, pb) = (
+                    c.entry_path(&keys[a].key()).unwrap(),
+                    c.entry_path(&keys[b].key()).unwrap(),
+                );
+                let tmp = dir.join("swap");
+                std::fs::rename(&pa, &tmp).unwrap();
+                std::fs::rename(&pb, &pa).unwrap();
+                std::fs::rename(&tmp, &pb).unwrap();
+                let c = Cache::new(Some(&dir)).unwrap();
+                for (i, k) in keys.iter().enumerate() {
+                    let (art, cached) = c
+                        .get_or_compute(k.clone(), || Ok((payload(i), NoMeta {})))
+                        .unwrap();
+                    assert_eq!(art.payload, payload(i), "swap {a}<->{b}, entry {i}");
+                    assert_eq!(cached, i != a && i != b, "swap {a}<->{b}, entry {i}");
+                }
+                assert_eq!(c.stats.rebuilt.load(Ordering::Relaxed), 2);
+                let w = c.warnings.lock().unwrap().join("\n");
+                assert!(w.contains("holds another entry"), "{w}");
+                // the replaced entries are right now
+                let c = Cache::new(Some(&dir)).unwrap();
+                for (i, k) in keys.iter().enumerate() {
+                    let (_, cached) = c
+                        .get_or_compute(k.clone(), || Ok((payload(i), NoMeta {})))
+                        .unwrap();
+                    assert!(cached);
+                }
+            }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn an_unwritable_cache_warns_and_carries_on() {
+        let dir = std::env::temp_dir().join(format!("smcmr-cache-ro-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let c = Cache::new(Some(&dir)).unwrap();
+        // a directory where the entry file would go makes the rename fail
+        std::fs::create_dir_all(c.entry_path(&key("solve", 1).key()).unwrap()).unwrap();
+        let (art, cached) = c
+            .get_or_compute(key("solve", 1), || Ok((labels(3), NoMeta {})))
+            .unwrap();
+        assert!(!cached);
+        assert_eq!(art.payload, labels(3));
+        let w = c.warnings.lock().unwrap().join("\n");
+        assert!(w.contains("carrying on without caching"), "{w}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_dry_cache_names_the_missing_stage() {
+        let c = Cache {
+            dry: true,
+            ..Default::default()
+        };
+        let e = c
+            .get_or_compute(key("spectra", 1), || Ok((labels(1), NoMeta {})))
+            .unwrap_err();
+        assert!(matches!(e, Error::NotCached { stage: "spectra" }));
     }
 }

@@ -1,6 +1,13 @@
 //! Every parameter of a segmentation run, with the defaults the benchmark chose.
 //! Serialised into manifests, JSON records and (stage by stage) cache keys.
+//!
+//! [`Params::default`] is the only place a default is written, and [`Params::validate`]
+//! the only place a value is checked: the command line's flags are `Option`s laid over
+//! `Params::default()`, and `--help` prints the defaults read from here
+//! ([`Params::default_text`]). Which stage reads which parameter is the stage graph's
+//! business ([`crate::stages::Stage::reads`]).
 
+use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
 /// The error of `--ray-backend embree` in a build without Embree.
@@ -104,8 +111,10 @@ pub struct Params {
     /// Smooth regulariser beta (0: piecewise constant), default 0.
     pub beta: f64,
     /// sigma of the boundary weights (4.15), in units of the mean squared neighbour
-    /// difference of f, default 10.
-    pub sigma: f64,
+    /// difference of f, default 10 (`--boundary-sigma`; manifests also accept the old key
+    /// `sigma`).
+    #[serde(alias = "sigma")]
+    pub boundary_sigma: f64,
     /// Relative-change tolerance, default 1e-4.
     pub tol: f64,
     /// Iteration cap of the PFB scheme, default 200.
@@ -122,7 +131,7 @@ pub struct Params {
     pub restarts: usize,
     /// RNG seed, default 1.
     pub seed: u64,
-    /// Seed vertices for `method = seeded`, one per part.
+    /// Seed vertices for `method = seeded`, one per part (K is their count).
     pub seeds: Vec<usize>,
     /// Clean-up, default area.
     /// (default: area for spectral, k for sdf: the 1-D clusters of the SDF fall apart
@@ -146,7 +155,7 @@ impl Default for Params {
             p: 0.8,
             alpha: None,
             beta: 0.0,
-            sigma: 10.0,
+            boundary_sigma: 10.0,
             tol: 1e-4,
             max_iter: 200,
             scheme: SchemeName::Irls,
@@ -166,6 +175,42 @@ impl Default for Params {
 pub const DEFAULT_K: usize = 4;
 /// Default spectral channel count.
 pub const DEFAULT_D: usize = 8;
+
+/// Every parameter's name, as in manifests (`snake_case`); the command line spells them
+/// with dashes ([`flag`]).
+pub const NAMES: &[&str] = &[
+    "feature",
+    "k",
+    "d",
+    "eigs",
+    "affinity_sigma",
+    "rays",
+    "cone",
+    "ray_backend",
+    "p",
+    "alpha",
+    "beta",
+    "boundary_sigma",
+    "tol",
+    "max_iter",
+    "scheme",
+    "outer",
+    "cg_max",
+    "method",
+    "restarts",
+    "seed",
+    "seeds",
+    "cleanup",
+    "min_area",
+];
+
+/// The command-line spelling of a parameter: `-k`, `-d`, `--affinity-sigma`, ...
+pub fn flag(name: &str) -> String {
+    match name {
+        "k" | "d" => format!("-{name}"),
+        n => format!("--{}", n.replace('_', "-")),
+    }
+}
 
 impl Params {
     /// The clustering method in force.
@@ -192,103 +237,193 @@ impl Params {
         })
     }
 
-    /// The spectral channel count in force.
+    /// The number of channels of f: d (default 8, at most `eigs`) for spectral, 1 for sdf.
     pub fn d(&self) -> usize {
-        self.d.unwrap_or(DEFAULT_D).min(self.eigs)
+        match self.feature {
+            Feature::Spectral => self.d.unwrap_or(DEFAULT_D).min(self.eigs),
+            Feature::Sdf => 1,
+        }
     }
 
-    /// Checks every parameter; the message is one line naming the parameter.
+    /// K in force for a mesh: seeded clustering takes it from the seeds; otherwise
+    /// `k_override` (e.g. the benchmark's k_mode), then `self.k`, then `fallback`
+    /// ([`DEFAULT_K`], or the embedded mesh's own).
     ///
     /// # Errors
-    /// The first absurd value.
-    pub fn validate(&self) -> Result<(), String> {
-        let fin = |name: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("--{name} must be a finite number, got {v}"))
-            }
+    /// [`Error::Param`] when seeded clustering is asked for another K than it has seeds.
+    pub fn k_for(&self, k_override: Option<usize>, fallback: usize) -> Result<usize> {
+        let asked = k_override.or(self.k);
+        if self.method() == Method::Seeded {
+            let n = self.seeds.len();
+            return match asked {
+                Some(k) if k != n => Err(Error::Param(format!(
+                    "--method seeded makes one part per seed: {n} seeds given, but K = {k}"
+                ))),
+                _ => Ok(n),
+            };
+        }
+        Ok(asked.unwrap_or(fallback))
+    }
+
+    /// These parameters with every mode-dependent default filled in (alpha, d, method,
+    /// clean-up) and K set to `k`: what JSON records and provenance files hold.
+    pub fn effective(&self, k: Option<usize>) -> Params {
+        Params {
+            k: k.or(self.k),
+            d: Some(self.d()),
+            alpha: Some(self.alpha()),
+            method: Some(self.method()),
+            cleanup: Some(self.cleanup()),
+            ..self.clone()
+        }
+    }
+
+    /// The default of parameter `name` as `--help` shows it, read from
+    /// [`Params::default`] (mode-dependent defaults name each mode's value); `None` for an
+    /// unknown name or one without a default (`seeds`).
+    pub fn default_text(name: &str) -> Option<String> {
+        let spectral = Params::default();
+        let sdf = Params {
+            feature: Feature::Sdf,
+            ..Params::default()
         };
+        let per_mode = |a: String, b: String| {
+            Some(if a == b {
+                a
+            } else {
+                format!("{a} for spectral, {b} for sdf")
+            })
+        };
+        match name {
+            "k" => Some(format!("{DEFAULT_K}; 3 for the embedded mesh")),
+            "d" => Some(format!(
+                "{DEFAULT_D} for spectral (at most --eigs), 1 for sdf"
+            )),
+            "alpha" => per_mode(spectral.alpha().to_string(), sdf.alpha().to_string()),
+            "method" => per_mode(show(&spectral.method()), show(&sdf.method())),
+            "cleanup" => per_mode(show(&spectral.cleanup()), show(&sdf.cleanup())),
+            "seeds" => None,
+            n => match serde_json::to_value(&spectral).ok()?.get(n)? {
+                serde_json::Value::String(s) => Some(s.clone()),
+                serde_json::Value::Number(x) if x.is_f64() => x.as_f64().map(|f| f.to_string()),
+                v @ serde_json::Value::Number(_) => Some(v.to_string()),
+                _ => None,
+            },
+        }
+    }
+
+    /// Checks every parameter; the message is one line naming the flag.
+    ///
+    /// # Errors
+    /// [`Error::Param`] for the first absurd value or impossible combination.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |s: String| Err(Error::Param(s));
         for (n, v) in [
-            ("affinity-sigma", self.affinity_sigma),
+            ("affinity_sigma", self.affinity_sigma),
             ("cone", self.cone),
             ("p", self.p),
             ("alpha", self.alpha()),
             ("beta", self.beta),
-            ("sigma", self.sigma),
+            ("boundary_sigma", self.boundary_sigma),
             ("tol", self.tol),
-            ("min-area", self.min_area),
+            ("min_area", self.min_area),
         ] {
-            fin(n, v)?;
+            if !v.is_finite() {
+                return bad(format!("{} must be a finite number, got {v}", flag(n)));
+            }
         }
         if let Some(k) = self.k {
             if k == 0 || k > 1000 {
-                return Err(format!("-k must be between 1 and 1000, got {k}"));
+                return bad(format!("-k must be between 1 and 1000, got {k}"));
             }
+        }
+        if self.eigs == 0 || self.eigs > 200 {
+            return bad(format!(
+                "--eigs must be between 1 and 200, got {}",
+                self.eigs
+            ));
         }
         if let Some(d) = self.d {
             if d == 0 || d > self.eigs {
-                return Err(format!(
+                return bad(format!(
                     "-d must be between 1 and --eigs ({}), got {d}",
                     self.eigs
                 ));
             }
         }
-        if self.eigs == 0 || self.eigs > 200 {
-            return Err(format!(
-                "--eigs must be between 1 and 200, got {}",
-                self.eigs
-            ));
-        }
         if !(self.affinity_sigma > 0.0 && self.affinity_sigma <= 1.0) {
-            return Err(format!(
+            return bad(format!(
                 "--affinity-sigma must be in (0, 1], got {}",
                 self.affinity_sigma
             ));
         }
         if self.rays == 0 || self.rays > 10_000 {
-            return Err(format!(
+            return bad(format!(
                 "--rays must be between 1 and 10000, got {}",
                 self.rays
             ));
         }
         if !(self.cone > 0.0 && self.cone < 180.0) {
-            return Err(format!(
+            return bad(format!(
                 "--cone must be in (0, 180) degrees, got {}",
                 self.cone
             ));
         }
         if !self.ray_backend.available() {
-            return Err(EMBREE_MISSING.into());
+            return bad(EMBREE_MISSING.into());
         }
         if !(self.p > 0.0 && self.p <= 2.0) {
-            return Err(format!("--p must be in (0, 2], got {}", self.p));
+            return bad(format!("--p must be in (0, 2], got {}", self.p));
         }
-        if self.alpha() < 0.0 || self.beta < 0.0 {
-            return Err("--alpha and --beta must be >= 0".into());
+        if self.alpha() < 0.0 {
+            return bad(format!("--alpha must be >= 0, got {}", self.alpha()));
         }
-        if self.sigma <= 0.0 {
-            return Err(format!("--sigma must be > 0, got {}", self.sigma));
+        if self.beta < 0.0 {
+            return bad(format!("--beta must be >= 0, got {}", self.beta));
         }
-        if self.tol < 0.0 || self.max_iter == 0 || self.outer == 0 || self.cg_max == 0 {
-            return Err("--tol must be >= 0 and --max-iter, --outer, --cg-max >= 1".into());
+        if self.boundary_sigma <= 0.0 {
+            return bad(format!(
+                "--boundary-sigma must be > 0, got {}",
+                self.boundary_sigma
+            ));
+        }
+        if self.tol < 0.0 {
+            return bad(format!("--tol must be >= 0, got {}", self.tol));
+        }
+        for (n, v) in [
+            ("max_iter", self.max_iter),
+            ("outer", self.outer),
+            ("cg_max", self.cg_max),
+            ("restarts", self.restarts),
+        ] {
+            if v == 0 || v > 1_000_000 {
+                return bad(format!(
+                    "{} must be between 1 and 1000000, got {v}",
+                    flag(n)
+                ));
+            }
         }
         if !(0.0..0.5).contains(&self.min_area) {
-            return Err(format!(
+            return bad(format!(
                 "--min-area must be in [0, 0.5), got {}",
                 self.min_area
             ));
         }
-        if self.method() == Method::Dp && self.feature == Feature::Spectral && self.d() != 1 {
-            return Err(
+        if self.method() == Method::Dp && self.d() != 1 {
+            return bad(
                 "--method dp clusters one channel: use it with --feature sdf or -d 1".into(),
             );
         }
-        if self.method() == Method::Seeded && self.seeds.is_empty() {
-            return Err("--method seeded needs --seeds V1,V2,... (one vertex per part)".into());
-        }
-        if self.restarts == 0 {
-            return Err("--restarts must be >= 1".into());
+        if self.method() == Method::Seeded {
+            if self.seeds.is_empty() {
+                return bad("--method seeded needs --seeds V1,V2,... (one vertex per part)".into());
+            }
+            if self.seeds.len() > 1000 {
+                return bad(format!(
+                    "--seeds: at most 1000 seeds, got {}",
+                    self.seeds.len()
+                ));
+            }
         }
         Ok(())
     }
@@ -307,11 +442,92 @@ impl Params {
             p: self.p,
             alpha: self.alpha(),
             beta: self.beta,
-            sigma: self.sigma,
+            sigma: self.boundary_sigma,
             tol: self.tol,
             max_iter: self.max_iter,
             scheme,
             ..Default::default()
         }
+    }
+}
+
+/// A value as manifests and flags spell it (`kmeans`, `0.8`).
+fn show<T: Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        Ok(v) => v.to_string(),
+        Err(_) => String::new(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_name_is_a_field_and_every_field_a_name() {
+        let v = serde_json::to_value(Params::default()).unwrap();
+        let fields: Vec<&String> = v.as_object().unwrap().keys().collect();
+        assert_eq!(fields.len(), NAMES.len());
+        for n in NAMES {
+            assert!(v.get(*n).is_some(), "{n} is not a Params field");
+        }
+    }
+
+    #[test]
+    fn default_text_reads_the_defaults() {
+        assert_eq!(Params::default_text("p").as_deref(), Some("0.8"));
+        assert_eq!(Params::default_text("eigs").as_deref(), Some("15"));
+        assert_eq!(Params::default_text("scheme").as_deref(), Some("irls"));
+        assert_eq!(
+            Params::default_text("alpha").as_deref(),
+            Some("10 for spectral, 1 for sdf")
+        );
+        assert_eq!(
+            Params::default_text("method").as_deref(),
+            Some("kmeans for spectral, dp for sdf")
+        );
+    }
+
+    #[test]
+    fn seeded_takes_k_from_the_seeds_and_refuses_another() {
+        let p = Params {
+            method: Some(Method::Seeded),
+            seeds: vec![1, 2, 3],
+            ..Params::default()
+        };
+        assert_eq!(p.k_for(None, 4).unwrap(), 3);
+        assert_eq!(p.k_for(Some(3), 4).unwrap(), 3);
+        let e = p.k_for(Some(4), 4).unwrap_err().to_string();
+        assert!(e.contains("3 seeds given, but K = 4"), "{e}");
+    }
+
+    #[test]
+    fn effective_fills_every_mode_default() {
+        let e = Params {
+            feature: Feature::Sdf,
+            ..Params::default()
+        }
+        .effective(Some(5));
+        assert_eq!(
+            (e.k, e.d, e.alpha, e.method, e.cleanup),
+            (
+                Some(5),
+                Some(1),
+                Some(1.0),
+                Some(Method::Dp),
+                Some(Cleanup::K)
+            )
+        );
+        let v = serde_json::to_value(&e).unwrap();
+        for n in NAMES {
+            assert!(!v[*n].is_null(), "{n} is null in the effective record");
+        }
+    }
+
+    #[test]
+    fn old_manifest_key_sigma_still_reads() {
+        let p: Params = toml::from_str("sigma = 7.0").unwrap();
+        assert_eq!(p.boundary_sigma, 7.0);
     }
 }

@@ -1,22 +1,13 @@
 //! One mesh through the whole graph, with per-stage timings, and the per-mesh outputs.
 
 use crate::cache::Cache;
-use crate::params::{Feature, Params, DEFAULT_K};
-use crate::stages::{self, MeshInput};
+use crate::error::{Error, Result};
+use crate::meta::{SolveMeta, StageMeta};
+use crate::params::{Params, DEFAULT_K};
+pub use crate::stages::Timing;
+use crate::stages::{self, MeshInput, OnStage, Run, Stage};
 use artifact::{Artifact, Payload};
-use mesh_io::VertexGraph;
-use serde::Serialize;
 use std::path::Path;
-use std::time::Instant;
-
-/// Wall time of one stage and whether the cache answered it.
-#[derive(Clone, Debug, Serialize, serde::Deserialize)]
-pub struct Timing {
-    /// Stage name.
-    pub stage: String,
-    /// Wall seconds (including cache look-up).
-    pub seconds: f64,
-}
 
 /// Everything one segmentation produced.
 pub struct Segmentation {
@@ -24,6 +15,8 @@ pub struct Segmentation {
     pub input: MeshInput,
     /// K used.
     pub k: usize,
+    /// The parameters in force, every mode-dependent default filled in and K set.
+    pub params: Params,
     /// The shape function f (per-vertex channels).
     pub f: Vec<Vec<f64>>,
     /// u* (per-vertex channels).
@@ -36,111 +29,68 @@ pub struct Segmentation {
     pub face_labels: Vec<u32>,
     /// Per-stage timings.
     pub timings: Vec<Timing>,
-    /// Non-fatal warnings (eigen solver, missed rays).
+    /// Non-fatal warnings (eigen solver, missed rays, a part count other than K).
     pub warnings: Vec<String>,
 }
 
-fn timed<T>(
-    timings: &mut Vec<Timing>,
-    stage: &str,
-    f: impl FnOnce() -> Result<T, String>,
-) -> Result<T, String> {
-    let t = Instant::now();
-    let r = f()?;
-    timings.push(Timing {
-        stage: stage.to_string(),
-        seconds: t.elapsed().as_secs_f64(),
-    });
-    Ok(r)
+impl Segmentation {
+    /// The solver's per-channel logs.
+    pub fn solver_log(&self) -> Vec<smcmr_solve::ChannelLog> {
+        SolveMeta::of(&self.u).map(|m| m.log).unwrap_or_default()
+    }
 }
 
-/// Runs every stage for one mesh. `k` overrides `params.k` (e.g. the benchmark's k_mode).
+/// Runs every stage for one mesh. K is [`Params::k_for`]`(k, fallback)`: `k` overrides
+/// `params.k` (e.g. the benchmark's k_mode); `fallback` is used when neither is set
+/// ([`DEFAULT_K`] when `None`). `on_stage` sees each stage as it finishes.
 ///
 /// # Errors
-/// One line naming the mesh and the failing stage.
+/// One line naming the mesh and the failing stage, or the bad parameter.
 pub fn segment(
     input: MeshInput,
     params: &Params,
     k: Option<usize>,
+    fallback: Option<usize>,
     cache: &Cache,
-) -> Result<Segmentation, String> {
+    on_stage: Option<OnStage>,
+) -> Result<Segmentation> {
     params.validate()?;
-    let k = k.or(params.k).unwrap_or(DEFAULT_K);
-    let mut t = Vec::new();
-    let mut warnings = Vec::new();
-    let graph = timed(&mut t, "graph", || Ok(VertexGraph::new(&input.mesh)))?;
-    let need_h = params.feature == Feature::Spectral || params.beta > 0.0;
-    let h = if need_h {
-        Some(timed(&mut t, "curvature", || {
-            stages::curvature(cache, &input)
-        })?)
-    } else {
-        None
-    };
-    let feature = match params.feature {
-        Feature::Spectral => {
-            let hh = h.as_ref().ok_or("internal: curvature missing")?;
-            let l = timed(&mut t, "affinity", || {
-                stages::affinity(cache, &input, hh, params.affinity_sigma)
-            })?;
-            timed(&mut t, "spectra", || {
-                stages::spectra(cache, &input.name, &l, params.eigs)
-            })?
+    let k = params.k_for(k, fallback.unwrap_or(DEFAULT_K))?;
+    let (done, timings, warnings) = {
+        let mut run = Run::new(cache, &input, params, k);
+        if let Some(f) = on_stage {
+            run = run.observe(f);
         }
-        Feature::Sdf => timed(&mut t, "sdf", || {
-            stages::sdf(cache, &input, params.rays, params.cone, params.ray_backend)
-        })?,
+        run.get(Stage::Labels)?;
+        let warnings = stages::warnings(&run);
+        let take = |s: Stage| run.artifact(s).cloned();
+        let done = (
+            take(Stage::of_feature(params.feature)),
+            take(Stage::Curvature),
+            take(Stage::Solve),
+            take(Stage::Cluster),
+            take(Stage::Labels),
+        );
+        (done, run.timings().to_vec(), warnings)
     };
-    for w in stages::meta_warnings(&feature) {
-        warnings.push(format!("{}: {w}", input.name));
-    }
-
-    if let Some(n) = feature
-        .header
-        .meta
-        .get("missed_faces")
-        .and_then(|v| v.as_u64())
-        .filter(|n| *n > 0)
-    {
-        warnings.push(format!(
-            "{}: {n} faces had no SDF ray hit (values filled from neighbours)",
-            input.name
-        ));
-    }
+    let internal =
+        |what: &str| Error::stage(&input.source, "segment", format!("internal: no {what}"));
+    let (Some(feature), h, Some(u), Some(cl), Some(lab)) = done else {
+        return Err(internal("artifacts"));
+    };
     let f = stages::feature_channels(&feature, params)?;
-    if let Payload::Eigen(e) = &feature.payload {
-        if e.vectors.len() < params.d() {
-            warnings.push(format!(
-                "{}: only {} non-trivial eigenvectors available, d = {} requested",
-                input.name,
-                e.vectors.len(),
-                params.d()
-            ));
-        }
-    }
-    let u = timed(&mut t, "solve", || {
-        stages::solve(cache, &input, &graph, &feature, h.as_ref(), params)
-    })?;
-    let cl = timed(&mut t, "cluster", || {
-        stages::cluster(cache, &input.name, &u, k, params)
-    })?;
-    let lab = timed(&mut t, "labels", || {
-        stages::labels(cache, &input, &u, &cl, k, params)
-    })?;
-    let Payload::Labels(vl) = &cl.payload else {
-        return Err("internal: cluster payload".into());
-    };
-    let Payload::Labels(fl) = &lab.payload else {
-        return Err("internal: labels payload".into());
+    let (Payload::Labels(vl), Payload::Labels(fl)) = (cl.payload, lab.payload) else {
+        return Err(internal("labels"));
     };
     Ok(Segmentation {
         k,
+        params: params.effective(Some(k)),
         f,
         h,
-        vertex_labels: vl.labels.clone(),
-        face_labels: fl.labels.clone(),
+        vertex_labels: vl.labels,
+        face_labels: fl.labels,
         u,
-        timings: t,
+        timings,
         warnings,
         input,
     })
@@ -178,15 +128,14 @@ impl Default for Outputs {
 pub fn write_outputs(
     dir: &Path,
     s: &Segmentation,
-    params: &Params,
     out: Outputs,
     extra: serde_json::Value,
-) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
     let name = &s.input.name;
     let mesh = &s.input.mesh;
-    let w = |file: String, bytes: &[u8]| {
-        mesh_io::write_atomic(&dir.join(&file), bytes).map_err(|e| e.to_string())
+    let w = |file: String, bytes: &[u8]| -> Result<()> {
+        Ok(mesh_io::write_atomic(&dir.join(&file), bytes)?)
     };
     if out.seg {
         w(
@@ -220,12 +169,17 @@ pub fn write_outputs(
                 .map_or(1, |m| m as usize + 1),
         );
         let vrgb: Vec<[u8; 3]> = s.vertex_labels.iter().map(|&l| vpal[l as usize]).collect();
-        let ply = mesh_io::ply::to_bytes(mesh, Some(&vrgb), Some(&face_rgb))
-            .map_err(|e| e.to_string())?;
+        let ply = mesh_io::ply::to_bytes(mesh, Some(&vrgb), Some(&face_rgb))?;
         w(format!("{name}.ply"), &ply)?;
         let u = match &s.u.payload {
             Payload::Field(f) => f.clone(),
-            _ => return Err("internal: u payload".into()),
+            _ => {
+                return Err(Error::stage(
+                    &s.input.source,
+                    "outputs",
+                    "internal: u payload",
+                ))
+            }
         };
         let n = mesh.n_vertices();
         let inter = |ch: &[Vec<f64>]| -> Vec<f64> {
@@ -277,7 +231,8 @@ pub fn write_outputs(
     if out.png {
         let size = 320;
         let img = preview::render(mesh, &face_rgb, size);
-        let png = preview::encode_png(&img, 2 * size, 2 * size)?;
+        let png = preview::encode_png(&img, 2 * size, 2 * size)
+            .map_err(|e| Error::stage(&s.input.source, "outputs", e))?;
         w(format!("{name}.png"), &png)?;
     }
     if out.json {
@@ -288,14 +243,15 @@ pub fn write_outputs(
             "faces": mesh.n_input_faces,
             "k": s.k,
             "segments": evaluate::segment_count(&s.face_labels),
-            "params": params,
+            "params": s.params,
             "timings": s.timings,
-            "solver_log": s.u.header.meta.get("log"),
+            "solver_log": s.solver_log(),
             "warnings": s.warnings,
             "tool_version": env!("CARGO_PKG_VERSION"),
             "extra": extra,
         });
-        let text = serde_json::to_string_pretty(&rec).map_err(|e| e.to_string())?;
+        let text = serde_json::to_string_pretty(&rec)
+            .map_err(|e| Error::stage(&s.input.source, "outputs", e))?;
         w(format!("{name}.json"), text.as_bytes())?;
     }
     Ok(())

@@ -1,93 +1,614 @@
-//! The stage graph, one function per stage. This module is the only code that knows
-//! which stage feeds which:
+//! The stage graph. This module is the only code that knows which stage feeds which, which
+//! parameters each stage reads, and how a stage's cache key is made:
 //!
 //! ```text
 //! mesh ─► curvature ─► affinity ─► spectra ─┐
-//! mesh ─► sdf ──────────────────────────────┴─► solve ─► cluster ─► labels ─► evaluate
+//! mesh ─► sdf ──────────────────────────────┴─► solve ─► cluster ─► labels
+//!          (curvature also feeds solve when beta > 0)
 //! ```
-//! Each function takes its upstream artifacts and the parameters that matter to it, builds
-//! the [`StageKey`] from exactly those, and asks the [`Cache`] for the artifact. The stage
-//! crates themselves are pure functions and know nothing of artifacts or caches.
+//! [`Stage::upstream`] is the graph, [`Stage::reads`] the parameters of each stage, and
+//! [`Run`] resolves a request: it computes a target stage and whatever it needs upstream
+//! (through the [`Cache`]), except the stages whose artifacts were given. `segment`, `run`,
+//! `psb`, `status` and every stage subcommand go through it. The stage crates themselves
+//! are pure functions and know nothing of artifacts or caches.
 
 use crate::cache::{Cache, StageKey};
-use crate::params::{Cleanup, Feature, Method, Params, RayBackend};
+use crate::error::{Error, Result};
+use crate::meta::{ClusterMeta, LabelsMeta, NoMeta, SdfMeta, SolveMeta, SpectraMeta, StageMeta};
+use crate::params::{flag, Cleanup, Feature, Method, Params, RayBackend};
 use artifact::{Artifact, Domain, Eigen, Field, Labels, Payload, Sparse};
 use mesh_io::{Mesh, VertexGraph};
 use serde_json::json;
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
-/// A loaded input mesh and the digest of its file's bytes (touching the file without
-/// changing its bytes changes nothing downstream).
+/// An input mesh, its names and the digest every downstream cache key starts from.
 pub struct MeshInput {
-    /// Display name (file stem).
+    /// Output name (file stem): `NAME.seg`, `NAME.ply`, ...
     pub name: String,
+    /// The file as the user gave it (or `snowman (embedded)`): what messages name.
+    pub source: String,
     /// The mesh.
     pub mesh: Mesh,
-    /// blake3 of the file bytes.
+    /// [`mesh_digest`] of the mesh.
     pub digest: String,
+}
+
+impl MeshInput {
+    /// Wraps a mesh (from a file, arrays or the embedded default) with its digest.
+    pub fn new(name: &str, source: &str, mesh: Mesh) -> MeshInput {
+        MeshInput {
+            name: name.to_string(),
+            source: source.to_string(),
+            digest: mesh_digest(&mesh),
+            mesh,
+        }
+    }
+}
+
+/// The digest of a mesh's geometry: hex blake3 of its vertex coordinates (f64 little
+/// endian), triangles, triangle-to-input-face map and input face count. Two files that
+/// parse to the same mesh (an OFF and the same mesh as PLY, or arrays handed over from
+/// Python) share every cache entry; touching a file, or reformatting its numbers without
+/// changing their values, changes nothing downstream.
+pub fn mesh_digest(m: &Mesh) -> String {
+    let mut h = blake3::Hasher::new();
+    h.update(b"smcmr mesh v1\0");
+    h.update(&(m.vertices.len() as u64).to_le_bytes());
+    for v in &m.vertices {
+        for c in v {
+            h.update(&c.to_le_bytes());
+        }
+    }
+    h.update(&(m.triangles.len() as u64).to_le_bytes());
+    for (t, s) in m.triangles.iter().zip(&m.source_face) {
+        for i in t {
+            h.update(&i.to_le_bytes());
+        }
+        h.update(&s.to_le_bytes());
+    }
+    h.update(&(m.n_input_faces as u64).to_le_bytes());
+    h.finalize().to_hex().to_string()
 }
 
 /// Loads a mesh file.
 ///
 /// # Errors
-/// The reader's one-line error.
-pub fn load_mesh(path: &std::path::Path) -> Result<MeshInput, String> {
-    let (mesh, bytes) = mesh_io::read_with_bytes(path).map_err(|e| e.to_string())?;
-    let name = path
-        .file_stem()
-        .and_then(|s| s.to_str())
-        .unwrap_or("mesh")
-        .to_string();
-    Ok(MeshInput {
-        name,
-        mesh,
-        digest: artifact::digest_bytes(&bytes),
-    })
+/// The reader's one-line error, naming the file as given.
+pub fn load_mesh(path: &Path) -> Result<MeshInput> {
+    let mesh = mesh_io::read(path)?;
+    let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
+    Ok(MeshInput::new(name, &path.display().to_string(), mesh))
 }
 
-fn field<'a>(a: &'a Artifact, stage: &str) -> Result<&'a Field, String> {
+/// The embedded default mesh (a snowman of three balls) and its own K (3).
+pub fn embedded_mesh() -> (MeshInput, usize) {
+    let (mesh, k) = crate::embedded::default_mesh();
+    (MeshInput::new("snowman", "snowman (embedded)", mesh), k)
+}
+
+/// A stage of the graph.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Stage {
+    /// Per-vertex signed mean curvature H.
+    Curvature,
+    /// The symmetrised affinity Laplacian (2.1)-(2.2).
+    Affinity,
+    /// Its smallest non-trivial eigenpairs.
+    Spectra,
+    /// The shape diameter function.
+    Sdf,
+    /// Step 1: u*.
+    Solve,
+    /// Step 2: per-vertex clusters.
+    Cluster,
+    /// Per-input-face labels after the clean-up.
+    Labels,
+}
+
+impl Stage {
+    /// Every stage, in an order where each comes after its upstream stages.
+    pub const ALL: [Stage; 7] = [
+        Stage::Curvature,
+        Stage::Affinity,
+        Stage::Spectra,
+        Stage::Sdf,
+        Stage::Solve,
+        Stage::Cluster,
+        Stage::Labels,
+    ];
+
+    /// The stage's name (its subcommand, its artifacts' `stage`, its timing row).
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Curvature => "curvature",
+            Stage::Affinity => "affinity",
+            Stage::Spectra => "spectra",
+            Stage::Sdf => "sdf",
+            Stage::Solve => "solve",
+            Stage::Cluster => "cluster",
+            Stage::Labels => "labels",
+        }
+    }
+
+    /// The stage's version, part of its cache key: bump it whenever the stage's output for
+    /// the same inputs and parameters changes.
+    pub fn version(self) -> u32 {
+        match self {
+            Stage::Curvature => 1,
+            Stage::Affinity => 3,
+            Stage::Spectra => 1,
+            Stage::Sdf => 2,
+            Stage::Solve => 1,
+            Stage::Cluster => 1,
+            Stage::Labels => 2,
+        }
+    }
+
+    /// The shape-function stage of a feature.
+    pub fn of_feature(f: Feature) -> Stage {
+        match f {
+            Feature::Spectral => Stage::Spectra,
+            Feature::Sdf => Stage::Sdf,
+        }
+    }
+
+    /// The stages whose artifacts this stage reads, under parameters `p`.
+    pub fn upstream(self, p: &Params) -> Vec<Stage> {
+        match self {
+            Stage::Curvature | Stage::Sdf => vec![],
+            Stage::Affinity => vec![Stage::Curvature],
+            Stage::Spectra => vec![Stage::Affinity],
+            Stage::Solve => {
+                let mut v = vec![Stage::of_feature(p.feature)];
+                if p.beta > 0.0 {
+                    v.push(Stage::Curvature);
+                }
+                v
+            }
+            Stage::Cluster => vec![Stage::Solve],
+            Stage::Labels => vec![Stage::Solve, Stage::Cluster],
+        }
+    }
+
+    /// The parameters (names as in [`crate::params::NAMES`]) this stage reads under `p`;
+    /// any other parameter has no effect on its output.
+    pub fn reads(self, p: &Params) -> Vec<&'static str> {
+        match self {
+            Stage::Curvature => vec![],
+            Stage::Affinity => vec!["affinity_sigma"],
+            Stage::Spectra => vec!["eigs"],
+            Stage::Sdf => vec!["rays", "cone", "ray_backend"],
+            Stage::Solve => {
+                let mut v = vec![
+                    "feature",
+                    "p",
+                    "alpha",
+                    "beta",
+                    "boundary_sigma",
+                    "tol",
+                    "scheme",
+                ];
+                if p.feature == Feature::Spectral {
+                    v.push("d");
+                }
+                match p.scheme {
+                    crate::params::SchemeName::Irls => v.extend(["outer", "cg_max"]),
+                    _ => v.push("max_iter"),
+                }
+                v
+            }
+            Stage::Cluster => {
+                let mut v = vec!["k", "method"];
+                match p.method() {
+                    Method::Kmeans => v.extend(["restarts", "seed"]),
+                    Method::Seeded => v.push("seeds"),
+                    Method::Dp => {}
+                }
+                v
+            }
+            Stage::Labels => {
+                let mut v = vec!["k", "cleanup"];
+                if p.cleanup() != Cleanup::None {
+                    v.push("min_area");
+                }
+                v
+            }
+        }
+    }
+}
+
+/// The stages a request computes to reach `target`, upstream first: `target` and every
+/// stage it needs, not descending past the stages in `given` (whose artifacts the caller
+/// supplies).
+pub fn needed(target: Stage, p: &Params, given: &[Stage]) -> Vec<Stage> {
+    fn visit(s: Stage, p: &Params, given: &[Stage], out: &mut BTreeSet<Stage>) {
+        if given.contains(&s) || out.contains(&s) {
+            return;
+        }
+        for u in s.upstream(p) {
+            visit(u, p, given, out);
+        }
+        out.insert(s);
+    }
+    let mut set = BTreeSet::new();
+    visit(target, p, given, &mut set);
+    Stage::ALL.into_iter().filter(|s| set.contains(s)).collect()
+}
+
+/// Refuses parameters the request would not read: each name in `given_names` (parameters
+/// the user set explicitly) must be read by one of `stages` (from [`needed`]).
+///
+/// # Errors
+/// [`Error::Inapplicable`] naming the first such parameter (spelled by `spell`, e.g.
+/// [`flag`] for the command line), the stages that would read it, and why they do not run.
+pub fn check_applicable(
+    given_names: &[&str],
+    stages: &[Stage],
+    p: &Params,
+    spell: fn(&str) -> String,
+) -> Result<()> {
+    let read: BTreeSet<&str> = stages.iter().flat_map(|s| s.reads(p)).collect();
+    for n in given_names {
+        if read.contains(n) {
+            continue;
+        }
+        let readers: Vec<&str> = Stage::ALL
+            .into_iter()
+            .filter(|s| s.reads(p).contains(n))
+            .map(Stage::name)
+            .collect();
+        let why = match *n {
+            "restarts" | "seed" => format!(
+                "it is read by k-means only, and --method is {}",
+                show(&p.method())
+            ),
+            "seeds" => format!(
+                "it is read by --method seeded only, and --method is {}",
+                show(&p.method())
+            ),
+            "outer" | "cg_max" => format!(
+                "it is read by --scheme irls only, and --scheme is {}",
+                show(&p.scheme)
+            ),
+            "max_iter" => {
+                "it is read by --scheme pfb and exact only, and --scheme is irls".to_string()
+            }
+            "min_area" => "the clean-up is none".to_string(),
+            "d" => "it counts spectral channels, and --feature is sdf".to_string(),
+            _ if readers.is_empty() => "no stage reads it".to_string(),
+            _ => format!(
+                "it is read by the {} stage, which this run does not compute{}",
+                readers.join("/"),
+                if stages
+                    .iter()
+                    .any(|s| matches!(s, Stage::Solve | Stage::Cluster | Stage::Labels))
+                {
+                    format!(" (--feature is {})", show(&p.feature))
+                } else {
+                    String::new()
+                }
+            ),
+        };
+        return Err(Error::Inapplicable(format!(
+            "{} has no effect here: {why}",
+            spell(n)
+        )));
+    }
+    Ok(())
+}
+
+fn show<T: serde::Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        Ok(v) => v.to_string(),
+        Err(_) => String::new(),
+    }
+}
+
+/// Which SDF value of the `sdf` artifact: raw (mesh units) or normalised to [0, 1].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SdfValue {
+    /// The robust mean ray length, mesh units.
+    Raw,
+    /// Log-normalised to [0, 1] (Shapira et al.): the shape function f of SDF mode.
+    Normalized,
+}
+
+impl SdfValue {
+    fn channel_name(self) -> &'static str {
+        match self {
+            SdfValue::Raw => "sdf_raw",
+            SdfValue::Normalized => "sdf",
+        }
+    }
+}
+
+/// One field of an `sdf` artifact, by domain (per vertex / per face) and value.
+///
+/// # Errors
+/// [`Error::Stage`] when the artifact is not an SDF artifact or lacks that field.
+pub fn sdf_field(a: &Artifact, domain: Domain, value: SdfValue) -> Result<&Field> {
+    let Payload::Fields(fs) = &a.payload else {
+        return Err(Error::stage(
+            "artifact",
+            "sdf",
+            format!(
+                "expected an SDF (fields) artifact, found {}",
+                a.payload.kind()
+            ),
+        ));
+    };
+    fs.iter()
+        .find(|f| {
+            f.domain == domain && f.names.first().map(String::as_str) == Some(value.channel_name())
+        })
+        .ok_or_else(|| {
+            Error::stage(
+                "artifact",
+                "sdf",
+                format!("has no {domain:?} {value:?} field"),
+            )
+        })
+}
+
+/// Wall time of one stage.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Timing {
+    /// Stage name (`graph` for the vertex graph, else [`Stage::name`]).
+    pub stage: String,
+    /// Wall seconds (including the cache look-up).
+    pub seconds: f64,
+}
+
+/// One finished stage, as reported to a [`Run`]'s observer (for `-v`).
+pub struct StageDone<'a> {
+    /// The mesh, as its file was given.
+    pub mesh: &'a str,
+    /// The stage's name.
+    pub stage: &'static str,
+    /// Wall seconds.
+    pub seconds: f64,
+    /// Whether the cache answered.
+    pub cached: bool,
+}
+
+/// An observer of finished stages.
+pub type OnStage<'a> = &'a (dyn Fn(&StageDone) + Sync);
+
+/// One request through the graph for one mesh: give it the artifacts you have
+/// ([`Run::give`]), then ask for any stage ([`Run::get`]); it computes exactly the stages
+/// [`needed`] names, through the cache, in order, and records their timings.
+pub struct Run<'a> {
+    cache: &'a Cache,
+    mesh: &'a MeshInput,
+    params: &'a Params,
+    k: usize,
+    given: BTreeMap<Stage, Artifact>,
+    done: BTreeMap<Stage, Artifact>,
+    graph: Option<VertexGraph>,
+    timings: Vec<Timing>,
+    on_stage: Option<OnStage<'a>>,
+}
+
+impl<'a> Run<'a> {
+    /// A request on `mesh` with parameters `params` (validated by the caller) and K = `k`.
+    pub fn new(cache: &'a Cache, mesh: &'a MeshInput, params: &'a Params, k: usize) -> Self {
+        Run {
+            cache,
+            mesh,
+            params,
+            k,
+            given: BTreeMap::new(),
+            done: BTreeMap::new(),
+            graph: None,
+            timings: Vec::new(),
+            on_stage: None,
+        }
+    }
+
+    /// Reports each finished stage to `f`.
+    pub fn observe(mut self, f: OnStage<'a>) -> Self {
+        self.on_stage = Some(f);
+        self
+    }
+
+    /// Supplies the artifact of `stage` (read from `path`) instead of computing it.
+    ///
+    /// # Errors
+    /// [`Error::Upstream`] when the artifact comes from another stage, or holds per-vertex
+    /// data of another vertex count than this mesh, or (for stages that read the mesh file
+    /// directly) was computed from another mesh.
+    pub fn give(&mut self, stage: Stage, art: Artifact, path: &Path) -> Result<()> {
+        let bad = |msg: String| Error::Upstream {
+            path: path.to_path_buf(),
+            msg,
+        };
+        if art.header.stage != stage.name() {
+            return Err(bad(format!(
+                "expected a {} artifact, found one from stage '{}'",
+                stage.name(),
+                art.header.stage
+            )));
+        }
+        let reads_mesh = matches!(
+            stage,
+            Stage::Curvature | Stage::Affinity | Stage::Sdf | Stage::Solve | Stage::Labels
+        );
+        if reads_mesh && !art.header.inputs.contains(&self.mesh.digest) {
+            return Err(bad(format!(
+                "was computed from another mesh than {}",
+                self.mesh.source
+            )));
+        }
+        let n = self.mesh.mesh.n_vertices();
+        let rows = match &art.payload {
+            Payload::Field(f) if f.domain == Domain::Vertex => Some(f.n),
+            Payload::Eigen(e) => e.vectors.first().map(Vec::len),
+            Payload::Sparse(s) => Some(s.n),
+            Payload::Labels(l) if l.domain == Domain::Vertex => Some(l.labels.len()),
+            _ => None,
+        };
+        if let Some(r) = rows.filter(|r| *r != n) {
+            return Err(bad(format!(
+                "has {r} rows, but {} has {n} vertices",
+                self.mesh.source
+            )));
+        }
+        self.given.insert(stage, art);
+        Ok(())
+    }
+
+    /// The stages given so far.
+    pub fn given_stages(&self) -> Vec<Stage> {
+        self.given.keys().copied().collect()
+    }
+
+    /// The artifact of `stage`, computing it and what it needs first.
+    ///
+    /// # Errors
+    /// The first failing stage's error.
+    pub fn get(&mut self, stage: Stage) -> Result<&Artifact> {
+        self.ensure(stage)?;
+        self.art(stage)
+    }
+
+    /// The artifact of `stage` if it was given or has been computed.
+    pub fn artifact(&self, stage: Stage) -> Option<&Artifact> {
+        self.given.get(&stage).or_else(|| self.done.get(&stage))
+    }
+
+    fn art(&self, stage: Stage) -> Result<&Artifact> {
+        self.artifact(stage)
+            .ok_or_else(|| Error::stage(&self.mesh.source, stage.name(), "internal: not computed"))
+    }
+
+    /// Per-stage timings, in the order the stages ran.
+    pub fn timings(&self) -> &[Timing] {
+        &self.timings
+    }
+
+    /// The vertex graph (computed once, timed as `graph`).
+    pub fn graph(&mut self) -> &VertexGraph {
+        if self.graph.is_none() {
+            let t = Instant::now();
+            let g = VertexGraph::new(&self.mesh.mesh);
+            self.timings.push(Timing {
+                stage: "graph".into(),
+                seconds: t.elapsed().as_secs_f64(),
+            });
+            self.graph = Some(g);
+        }
+        self.graph
+            .get_or_insert_with(|| VertexGraph::new(&self.mesh.mesh))
+    }
+
+    fn record(&mut self, stage: Stage, art: Artifact, cached: bool, t: Instant) {
+        let seconds = t.elapsed().as_secs_f64();
+        self.timings.push(Timing {
+            stage: stage.name().into(),
+            seconds,
+        });
+        if let Some(f) = self.on_stage {
+            f(&StageDone {
+                mesh: &self.mesh.source,
+                stage: stage.name(),
+                seconds,
+                cached,
+            });
+        }
+        self.done.insert(stage, art);
+    }
+
+    fn ensure(&mut self, stage: Stage) -> Result<()> {
+        if self.artifact(stage).is_some() {
+            return Ok(());
+        }
+        for u in stage.upstream(self.params) {
+            self.ensure(u)?;
+        }
+        if stage == Stage::Solve {
+            self.graph();
+        }
+        let t = Instant::now();
+        let (c, m, p, k) = (self.cache, self.mesh, self.params, self.k);
+        let (art, cached) = match stage {
+            Stage::Curvature => curvature(c, m)?,
+            Stage::Affinity => affinity(c, m, self.art(Stage::Curvature)?, p.affinity_sigma)?,
+            Stage::Spectra => spectra(c, m, self.art(Stage::Affinity)?, p.eigs)?,
+            Stage::Sdf => sdf(c, m, p.rays, p.cone, p.ray_backend)?,
+            Stage::Solve => {
+                let feature = self.art(Stage::of_feature(p.feature))?;
+                let h = if p.beta > 0.0 {
+                    Some(self.art(Stage::Curvature)?)
+                } else {
+                    None
+                };
+                let g = self
+                    .graph
+                    .as_ref()
+                    .ok_or_else(|| Error::stage(&m.source, "solve", "internal: no graph"))?;
+                solve(c, m, g, feature, h, p)?
+            }
+            Stage::Cluster => cluster(c, m, self.art(Stage::Solve)?, k, p)?,
+            Stage::Labels => labels(
+                c,
+                m,
+                self.art(Stage::Solve)?,
+                self.art(Stage::Cluster)?,
+                k,
+                p,
+            )?,
+        };
+        self.record(stage, art, cached, t);
+        Ok(())
+    }
+}
+
+fn key(stage: Stage, params: serde_json::Value, inputs: Vec<String>) -> StageKey {
+    StageKey {
+        stage: stage.name(),
+        version: stage.version(),
+        params,
+        inputs,
+    }
+}
+
+fn field<'a>(a: &'a Artifact, m: &MeshInput, stage: &'static str) -> Result<&'a Field> {
     match &a.payload {
         Payload::Field(f) => Ok(f),
-        p => Err(format!(
-            "{stage}: expected a field artifact, found {}",
-            p.kind()
+        p => Err(Error::stage(
+            &m.source,
+            stage,
+            format!("expected a field artifact, found {}", p.kind()),
         )),
     }
 }
 
 /// Stage `curvature`: per-vertex signed mean curvature H (1 / mesh units).
-pub fn curvature(cache: &Cache, m: &MeshInput) -> Result<Artifact, String> {
-    let key = StageKey {
-        stage: "curvature",
-        version: 1,
-        params: json!({}),
-        inputs: vec![m.digest.clone()],
-    };
+fn curvature(cache: &Cache, m: &MeshInput) -> Result<(Artifact, bool)> {
+    let key = key(Stage::Curvature, json!({}), vec![m.digest.clone()]);
     cache.get_or_compute(key, || {
         let h = curvature::mean_curvature(&m.mesh);
         Ok((
             Payload::Field(Field::from_channels(Domain::Vertex, vec!["H".into()], &[h])),
-            json!({}),
+            NoMeta {},
         ))
     })
 }
 
 /// Stage `affinity`: the symmetrised affinity Laplacian (2.1)-(2.2).
-pub fn affinity(
-    cache: &Cache,
-    m: &MeshInput,
-    h: &Artifact,
-    sigma: f64,
-) -> Result<Artifact, String> {
-    let key = StageKey {
-        stage: "affinity",
-        version: 3,
-        params: json!({ "sigma": sigma }),
-        inputs: vec![m.digest.clone(), h.header.digest.clone()],
-    };
+fn affinity(cache: &Cache, m: &MeshInput, h: &Artifact, sigma: f64) -> Result<(Artifact, bool)> {
+    let key = key(
+        Stage::Affinity,
+        json!({ "sigma": sigma }),
+        vec![m.digest.clone(), h.header.digest.clone()],
+    );
     cache.get_or_compute(key, || {
-        let hf = field(h, "affinity")?;
+        let hf = field(h, m, "affinity")?;
         let l = affinity_spectra::affinity_matrix(&m.mesh, hf.channel(0), sigma)
-            .map_err(|e| format!("{}: affinity: {e}", m.name))?;
+            .map_err(|e| Error::stage(&m.source, "affinity", e))?;
         Ok((
             Payload::Sparse(Sparse {
                 n: l.n,
@@ -95,59 +616,60 @@ pub fn affinity(
                 cols: l.cols,
                 vals: l.vals,
             }),
-            json!({}),
+            NoMeta {},
         ))
     })
 }
 
 /// Stage `spectra`: the `k` smallest non-trivial eigenpairs, vectors scaled to [-1, 1].
-pub fn spectra(cache: &Cache, name: &str, l: &Artifact, k: usize) -> Result<Artifact, String> {
-    let key = StageKey {
-        stage: "spectra",
-        version: 1,
-        params: json!({ "k": k }),
-        inputs: vec![l.header.digest.clone()],
-    };
+fn spectra(cache: &Cache, m: &MeshInput, l: &Artifact, k: usize) -> Result<(Artifact, bool)> {
+    let key = key(
+        Stage::Spectra,
+        json!({ "k": k }),
+        vec![l.header.digest.clone()],
+    );
     cache.get_or_compute(key, || {
         let Payload::Sparse(s) = &l.payload else {
-            return Err(format!("{name}: spectra needs a sparse matrix artifact"));
+            return Err(Error::stage(
+                &m.source,
+                "spectra",
+                "needs a sparse matrix artifact",
+            ));
         };
-        let m =
+        let mat =
             affinity_spectra::SymCsr::new(s.n, s.offsets.clone(), s.cols.clone(), s.vals.clone())
-                .map_err(|e| format!("{name}: {e}"))?;
-        let e = affinity_spectra::smallest_eigenpairs(&m, k)
-            .map_err(|e| format!("{name}: eigenpairs: {e}"))?;
+                .map_err(|e| Error::stage(&m.source, "spectra", e))?;
+        let e = affinity_spectra::smallest_eigenpairs(&mat, k)
+            .map_err(|e| Error::stage(&m.source, "spectra", format!("eigenpairs: {e}")))?;
         Ok((
             Payload::Eigen(Eigen {
                 values: e.values,
                 vectors: e.vectors,
             }),
-            json!({ "warnings": e.warnings }),
+            SpectraMeta {
+                warnings: e.warnings,
+            },
         ))
     })
 }
 
 /// Stage `sdf`: shape diameter function, four fields: per-vertex raw (mesh units) and
-/// normalised, per-face raw and normalised; the metadata counts missed rays.
-///
-/// `backend` picks the ray caster; [`RayBackend::Embree`] fails with
-/// [`crate::params::EMBREE_MISSING`] in a build without the `embree` feature.
-pub fn sdf(
+/// normalised, per-face raw and normalised (select with [`sdf_field`]).
+fn sdf(
     cache: &Cache,
     m: &MeshInput,
     rays: usize,
     cone: f64,
     backend: RayBackend,
-) -> Result<Artifact, String> {
+) -> Result<(Artifact, bool)> {
     if !backend.available() {
-        return Err(crate::params::EMBREE_MISSING.into());
+        return Err(Error::Param(crate::params::EMBREE_MISSING.into()));
     }
-    let key = StageKey {
-        stage: "sdf",
-        version: 2,
-        params: json!({ "rays": rays, "cone": cone, "backend": backend }),
-        inputs: vec![m.digest.clone()],
-    };
+    let key = key(
+        Stage::Sdf,
+        json!({ "rays": rays, "cone": cone, "backend": backend }),
+        vec![m.digest.clone()],
+    );
     cache.get_or_compute(key, || {
         let p = sdf::SdfParams {
             rays,
@@ -164,55 +686,103 @@ pub fn sdf(
             #[cfg(not(feature = "embree"))]
             RayBackend::Embree => unreachable!("checked by RayBackend::available"),
         }
-        .map_err(|e| format!("{}: sdf: {e}", m.name))?;
-        let vm = v.missed.iter().filter(|x| **x).count();
-        let fm = f.missed.iter().filter(|x| **x).count();
+        .map_err(|e| Error::stage(&m.source, "sdf", e))?;
+        let meta = SdfMeta {
+            missed_vertices: v.missed.iter().filter(|x| **x).count(),
+            missed_faces: f.missed.iter().filter(|x| **x).count(),
+        };
+        let ch = |domain, value: SdfValue, data: Vec<f64>| {
+            Field::from_channels(domain, vec![value.channel_name().into()], &[data])
+        };
         Ok((
             Payload::Fields(vec![
-                Field::from_channels(Domain::Vertex, vec!["sdf_raw".into()], &[v.raw]),
-                Field::from_channels(Domain::Vertex, vec!["sdf".into()], &[v.normalized]),
-                Field::from_channels(Domain::Face, vec!["sdf_raw".into()], &[f.raw]),
-                Field::from_channels(Domain::Face, vec!["sdf".into()], &[f.normalized]),
+                ch(Domain::Vertex, SdfValue::Raw, v.raw),
+                ch(Domain::Vertex, SdfValue::Normalized, v.normalized),
+                ch(Domain::Face, SdfValue::Raw, f.raw),
+                ch(Domain::Face, SdfValue::Normalized, f.normalized),
             ]),
-            json!({ "missed_vertices": vm, "missed_faces": fm }),
+            meta,
         ))
     })
 }
 
 /// Per-vertex and per-face SDF of `mesh` through one ray caster.
 fn sdf_fields<T: sdf::Tracer>(
-    mesh: &mesh_io::Mesh,
+    mesh: &Mesh,
     tracer: &T,
     p: &sdf::SdfParams,
-) -> Result<(sdf::VertexSdf, sdf::FaceSdf), sdf::Error> {
+) -> std::result::Result<(sdf::VertexSdf, sdf::FaceSdf), sdf::Error> {
     Ok((
         sdf::vertex_sdf_with(mesh, tracer, p)?,
         sdf::face_sdf_with(mesh, tracer, p)?,
     ))
 }
 
-/// The non-fatal warnings a stage stored in its artifact's metadata (`meta.warnings`).
-pub fn meta_warnings(a: &Artifact) -> Vec<String> {
-    a.header
-        .meta
-        .get("warnings")
-        .and_then(|w| w.as_array())
-        .into_iter()
-        .flatten()
-        .filter_map(|w| w.as_str().map(str::to_string))
-        .collect()
+/// The non-fatal warnings of a finished request, one line each, prefixed with the mesh:
+/// the eigensolver's, rays that missed, fewer eigenvectors than channels asked for.
+pub fn warnings(run: &Run) -> Vec<String> {
+    let src = &run.mesh.source;
+    let mut w = Vec::new();
+    if let Some(a) = run.artifact(Stage::Spectra) {
+        if let Ok(m) = SpectraMeta::of(a) {
+            w.extend(m.warnings.into_iter().map(|x| format!("{src}: {x}")));
+        }
+        if let Payload::Eigen(e) = &a.payload {
+            if run.params.feature == Feature::Spectral && e.vectors.len() < run.params.d() {
+                w.push(format!(
+                    "{src}: only {} non-trivial eigenvectors available, d = {} requested",
+                    e.vectors.len(),
+                    run.params.d()
+                ));
+            }
+        }
+    }
+    if let Some(m) = run.artifact(Stage::Sdf).and_then(|a| SdfMeta::of(a).ok()) {
+        if m.missed_faces > 0 {
+            w.push(format!(
+                "{src}: {} faces had no SDF ray hit (values filled from neighbours)",
+                m.missed_faces
+            ));
+        }
+    }
+    if let Some(Payload::Labels(l)) = run.artifact(Stage::Labels).map(|a| &a.payload) {
+        let n = evaluate::segment_count(&l.labels);
+        if n != run.k {
+            let why = match run.params.cleanup() {
+                Cleanup::None => "--cleanup none keeps the raw clusters",
+                Cleanup::Area => "--cleanup area merges only pieces under --min-area; --cleanup k merges down to K",
+                Cleanup::K => "fewer distinct clusters than K",
+            };
+            w.push(format!("{src}: {n} parts for K = {} ({why})", run.k));
+        }
+    }
+    w
 }
 
 /// The shape function f (per-vertex channels) from a feature artifact.
-pub fn feature_channels(feature: &Artifact, p: &Params) -> Result<Vec<Vec<f64>>, String> {
+///
+/// # Errors
+/// [`Error::Stage`] when the artifact's kind does not match `p.feature`.
+pub fn feature_channels(feature: &Artifact, p: &Params) -> Result<Vec<Vec<f64>>> {
     match (&feature.payload, p.feature) {
         (Payload::Eigen(e), Feature::Spectral) => {
             Ok(e.vectors.iter().take(p.d()).cloned().collect())
         }
-        (Payload::Fields(f), Feature::Sdf) if f.len() >= 2 => Ok(vec![f[1].channel(0).to_vec()]),
-        (pl, _) => Err(format!(
-            "solve: feature artifact of kind {} does not match --feature",
-            pl.kind()
+        (Payload::Fields(_), Feature::Sdf) => Ok(vec![sdf_field(
+            feature,
+            Domain::Vertex,
+            SdfValue::Normalized,
+        )?
+        .channel(0)
+        .to_vec()]),
+        (pl, _) => Err(Error::stage(
+            "artifact",
+            "solve",
+            format!(
+                "a {} artifact is no shape function of --feature {}",
+                pl.kind(),
+                show(&p.feature)
+            ),
         )),
     }
 }
@@ -234,121 +804,120 @@ pub fn beta_factor(h: &[f64]) -> Vec<f64> {
 }
 
 /// Stage `solve`: u* (step 1), one channel per channel of f.
-pub fn solve(
+fn solve(
     cache: &Cache,
     m: &MeshInput,
     graph: &VertexGraph,
     feature: &Artifact,
     h: Option<&Artifact>,
     p: &Params,
-) -> Result<Artifact, String> {
+) -> Result<(Artifact, bool)> {
     let mut inputs = vec![m.digest.clone(), feature.header.digest.clone()];
-    if p.beta > 0.0 {
-        inputs.push(
-            h.map(|a| a.header.digest.clone())
-                .ok_or("solve: beta > 0 needs the curvature")?,
-        );
+    if let Some(h) = h.filter(|_| p.beta > 0.0) {
+        inputs.push(h.header.digest.clone());
     }
     let sp = p.solve_params();
-    let params = json!({ "feature": p.feature, "d": if p.feature == Feature::Spectral { p.d() } else { 1 }, "solve": sp });
-    let key = StageKey {
-        stage: "solve",
-        version: 1,
-        params,
+    let key = key(
+        Stage::Solve,
+        json!({ "feature": p.feature, "d": p.d(), "solve": sp }),
         inputs,
-    };
+    );
     cache.get_or_compute(key, || {
         let f = feature_channels(feature, p)?;
-        let bf = match (p.beta > 0.0, h) {
-            (true, Some(h)) => Some(beta_factor(field(h, "solve")?.channel(0))),
-            _ => None,
+        let bf = match h.filter(|_| p.beta > 0.0) {
+            Some(h) => Some(beta_factor(field(h, m, "solve")?.channel(0))),
+            None => None,
         };
-        let s = smcmr_solve::solve(graph, &f, &sp, bf.as_deref()).map_err(|e| format!("{}: solve: {e}", m.name))?;
+        let s = smcmr_solve::solve(graph, &f, &sp, bf.as_deref())
+            .map_err(|e| Error::stage(&m.source, "solve", e))?;
         let names = (0..s.u.len()).map(|c| format!("u{c}")).collect();
-        let log: Vec<_> = s.log.iter().map(|l| json!({ "iterations": l.iterations, "energy": l.energy, "rel_change": l.rel_change, "residual": l.residual, "eps": l.eps })).collect();
-        Ok((Payload::Field(Field::from_channels(Domain::Vertex, names, &s.u)), json!({ "log": log })))
+        Ok((
+            Payload::Field(Field::from_channels(Domain::Vertex, names, &s.u)),
+            SolveMeta { log: s.log },
+        ))
     })
 }
 
 /// Stage `cluster`: per-vertex labels from u* (step 2); centroids in the metadata.
-pub fn cluster(
+fn cluster(
     cache: &Cache,
-    name: &str,
+    m: &MeshInput,
     u: &Artifact,
     k: usize,
     p: &Params,
-) -> Result<Artifact, String> {
+) -> Result<(Artifact, bool)> {
     let method = p.method();
-    let params = json!({ "k": k, "method": method, "restarts": p.restarts, "seed": p.seed, "seeds": p.seeds });
-    let key = StageKey {
-        stage: "cluster",
-        version: 1,
-        params,
-        inputs: vec![u.header.digest.clone()],
-    };
+    let key = key(
+        Stage::Cluster,
+        json!({ "k": k, "method": method, "restarts": p.restarts, "seed": p.seed, "seeds": p.seeds }),
+        vec![u.header.digest.clone()],
+    );
     cache.get_or_compute(key, || {
-        let ch = field(u, "cluster")?.channels();
+        let ch = field(u, m, "cluster")?.channels();
         let c = match method {
             Method::Kmeans => cluster::kmeans(&ch, k, p.restarts, p.seed),
             Method::Dp => {
                 if ch.len() != 1 {
-                    return Err(format!(
-                        "{name}: --method dp needs one channel, u* has {}",
-                        ch.len()
+                    return Err(Error::stage(
+                        &m.source,
+                        "cluster",
+                        format!("--method dp needs one channel, u* has {}", ch.len()),
                     ));
                 }
                 cluster::optimal_1d(&ch[0], k)
             }
             Method::Seeded => cluster::seeded(&ch, &p.seeds),
         }
-        .map_err(|e| format!("{name}: cluster: {e}"))?;
+        .map_err(|e| Error::stage(&m.source, "cluster", e))?;
         Ok((
             Payload::Labels(Labels {
                 domain: Domain::Vertex,
                 labels: c.labels,
             }),
-            json!({ "centroids": c.centroids, "inertia": c.inertia }),
+            ClusterMeta {
+                centroids: c.centroids,
+                inertia: c.inertia,
+            },
         ))
     })
 }
 
 /// Stage `labels`: vertex labels -> per-input-face labels (majority of the triangle's
 /// vertices, ties by the nearest centroid), then the clean-up.
-pub fn labels(
+fn labels(
     cache: &Cache,
     m: &MeshInput,
     u: &Artifact,
     cl: &Artifact,
     k: usize,
     p: &Params,
-) -> Result<Artifact, String> {
-    let params = json!({ "cleanup": p.cleanup(), "min_area": p.min_area, "k": k });
-    let key = StageKey {
-        stage: "labels",
-        version: 2,
-        params,
-        inputs: vec![
+) -> Result<(Artifact, bool)> {
+    let key = key(
+        Stage::Labels,
+        json!({ "cleanup": p.cleanup(), "min_area": p.min_area, "k": k }),
+        vec![
             m.digest.clone(),
             u.header.digest.clone(),
             cl.header.digest.clone(),
         ],
-    };
+    );
     cache.get_or_compute(key, || {
-        let ch = field(u, "labels")?.channels();
+        let err = |e: cluster::Error| Error::stage(&m.source, "labels", e);
+        let ch = field(u, m, "labels")?.channels();
         let Payload::Labels(vl) = &cl.payload else {
-            return Err("labels: expected a labels artifact".into());
+            return Err(Error::stage(
+                &m.source,
+                "labels",
+                "expected a labels artifact",
+            ));
         };
-        let centroids: Vec<Vec<f64>> = serde_json::from_value(cl.header.meta["centroids"].clone())
-            .map_err(|e| format!("labels: centroids: {e}"))?;
+        let centroids = ClusterMeta::of(cl)?.centroids;
         // per input face (polygons of the file), then the clean-up on those
-        let faces = cluster::face_labels(&m.mesh, &vl.labels, &ch, &centroids)
-            .map_err(|e| format!("{}: {e}", m.name))?;
+        let faces = cluster::face_labels(&m.mesh, &vl.labels, &ch, &centroids).map_err(err)?;
         let faces = match p.cleanup() {
             Cleanup::None => faces,
-            Cleanup::Area => cluster::cleanup(&m.mesh, &faces, p.min_area, None)
-                .map_err(|e| format!("{}: {e}", m.name))?,
-            Cleanup::K => cluster::cleanup(&m.mesh, &faces, p.min_area, Some(k))
-                .map_err(|e| format!("{}: {e}", m.name))?,
+            Cleanup::Area => cluster::cleanup(&m.mesh, &faces, p.min_area, None).map_err(err)?,
+            Cleanup::K => cluster::cleanup(&m.mesh, &faces, p.min_area, Some(k)).map_err(err)?,
         };
         let segments = evaluate::segment_count(&faces);
         Ok((
@@ -356,7 +925,187 @@ pub fn labels(
                 domain: Domain::Face,
                 labels: faces,
             }),
-            json!({ "segments": segments }),
+            LabelsMeta { segments },
         ))
     })
+}
+
+/// Reads an artifact file given on the command line.
+///
+/// # Errors
+/// [`Error::Artifact`] naming the file (unreadable, truncated, altered).
+pub fn read_artifact(path: &Path) -> Result<Artifact> {
+    Ok(Artifact::read(path)?)
+}
+
+/// A stage subcommand's request: the target stage, the upstream artifacts given as
+/// files, and the parameters the user set explicitly. Resolves the graph, refuses
+/// parameters the request would not read, and computes the target.
+pub struct StageRequest<'a> {
+    /// The stage to produce.
+    pub target: Stage,
+    /// Upstream artifacts given as files.
+    pub given: Vec<(Stage, PathBuf)>,
+    /// Names of the parameters set explicitly (checked with [`check_applicable`]).
+    pub set: Vec<&'a str>,
+}
+
+impl StageRequest<'_> {
+    /// Runs the request on `mesh`: the target's artifact, the warnings and the timings.
+    ///
+    /// # Errors
+    /// A given artifact that does not fit ([`Run::give`]), a parameter the request would
+    /// not read ([`check_applicable`]), or the first failing stage.
+    pub fn run(
+        &self,
+        cache: &Cache,
+        mesh: &MeshInput,
+        params: &Params,
+        on_stage: Option<OnStage>,
+    ) -> Result<(Artifact, Vec<String>, Vec<Timing>)> {
+        params.validate()?;
+        let k = params.k_for(None, crate::params::DEFAULT_K)?;
+        let mut run = Run::new(cache, mesh, params, k);
+        if let Some(f) = on_stage {
+            run = run.observe(f);
+        }
+        for (s, p) in &self.given {
+            run.give(*s, read_artifact(p)?, p)?;
+        }
+        let stages = needed(self.target, params, &run.given_stages());
+        check_applicable(&self.set, &stages, params, flag)?;
+        run.get(self.target)?;
+        let art = run.art(self.target)?.clone();
+        Ok((art, warnings(&run), run.timings().to_vec()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::SchemeName;
+
+    #[test]
+    fn needed_follows_the_graph_and_stops_at_given_stages() {
+        let p = Params::default();
+        assert_eq!(
+            needed(Stage::Labels, &p, &[]),
+            vec![
+                Stage::Curvature,
+                Stage::Affinity,
+                Stage::Spectra,
+                Stage::Solve,
+                Stage::Cluster,
+                Stage::Labels
+            ]
+        );
+        let sdf = Params {
+            feature: Feature::Sdf,
+            ..Params::default()
+        };
+        assert_eq!(
+            needed(Stage::Labels, &sdf, &[]),
+            vec![Stage::Sdf, Stage::Solve, Stage::Cluster, Stage::Labels]
+        );
+        let beta = Params {
+            beta: 0.5,
+            ..sdf.clone()
+        };
+        assert_eq!(
+            needed(Stage::Solve, &beta, &[]),
+            vec![Stage::Curvature, Stage::Sdf, Stage::Solve]
+        );
+        assert_eq!(
+            needed(Stage::Spectra, &p, &[Stage::Affinity]),
+            vec![Stage::Spectra]
+        );
+        assert_eq!(
+            needed(Stage::Cluster, &p, &[Stage::Solve]),
+            vec![Stage::Cluster]
+        );
+    }
+
+    #[test]
+    fn every_stage_comes_after_its_upstream_in_all() {
+        for p in [
+            Params::default(),
+            Params {
+                feature: Feature::Sdf,
+                beta: 1.0,
+                ..Params::default()
+            },
+        ] {
+            for (i, s) in Stage::ALL.iter().enumerate() {
+                for u in s.upstream(&p) {
+                    let j = Stage::ALL.iter().position(|x| *x == u).unwrap();
+                    assert!(j < i, "{u:?} must come before {s:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn every_parameter_is_read_by_some_stage_in_some_mode() {
+        let modes = [
+            Params::default(),
+            Params {
+                feature: Feature::Sdf,
+                scheme: SchemeName::Pfb,
+                method: Some(Method::Seeded),
+                ..Params::default()
+            },
+        ];
+        for n in crate::params::NAMES {
+            assert!(
+                modes
+                    .iter()
+                    .any(|p| Stage::ALL.iter().any(|s| s.reads(p).contains(n))),
+                "no stage reads {n}"
+            );
+        }
+    }
+
+    #[test]
+    fn inapplicable_parameters_are_refused_with_the_reason() {
+        let p = Params::default();
+        let all = needed(Stage::Labels, &p, &[]);
+        assert!(check_applicable(&["p", "k", "eigs"], &all, &p, flag).is_ok());
+        let e = check_applicable(&["rays"], &all, &p, flag)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--rays has no effect here") && e.contains("sdf"),
+            "{e}"
+        );
+        let e = check_applicable(&["seeds"], &all, &p, flag)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--method seeded only"), "{e}");
+        let e = check_applicable(&["max_iter"], &all, &p, flag)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--scheme pfb and exact only"), "{e}");
+        // cluster from a given u*: nothing of step 1 applies
+        let only = needed(Stage::Cluster, &p, &[Stage::Solve]);
+        let e = check_applicable(&["alpha"], &only, &p, flag)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--alpha has no effect here") && e.contains("solve"),
+            "{e}"
+        );
+        let sdf = Params {
+            feature: Feature::Sdf,
+            ..Params::default()
+        };
+        let all = needed(Stage::Labels, &sdf, &[]);
+        let e = check_applicable(&["d"], &all, &sdf, flag)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("-d has no effect here"), "{e}");
+        let e = check_applicable(&["restarts"], &all, &sdf, flag)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("k-means only, and --method is dp"), "{e}");
+    }
 }

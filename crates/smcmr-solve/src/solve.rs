@@ -18,6 +18,8 @@ pub struct ChannelLog {
     /// `|u^k - u^{k-1}| / |u^{k-1}|` for `k = 1..=iterations`.
     pub rel_change: Vec<f64>,
     /// Inner steps per iteration: CG steps for IRLS, 1 factorisation for Exact, 0 for PFB.
+    /// (Absent from logs written before it was recorded: read as empty.)
+    #[serde(default)]
     pub inner: Vec<usize>,
     /// `|grad J(u)|_2` at the returned `u` (see [`crate::stationarity_residual`]).
     pub residual: f64,

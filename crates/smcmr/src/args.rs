@@ -1,0 +1,555 @@
+//! The command line's shape: clap structs only. Parameter flags are `Option`s laid over
+//! [`Params::default`] ([`ParamFlags::apply`]); their `[default: ...]` in `--help` is
+//! read from `pipeline::params` at start-up ([`command`]), so there is no second copy of
+//! any default here.
+
+use clap::{Args, CommandFactory, Parser, Subcommand};
+use pipeline::params::{Cleanup, Feature, Method, Params, RayBackend, SchemeName};
+use std::path::PathBuf;
+
+/// Partition triangle meshes into meaningful parts (SMCMR variational segmentation).
+#[derive(Parser, Debug)]
+#[command(name = "smcmr", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    /// More logging on stderr: -v prints each stage as it finishes (with a timestamp) and
+    /// the cache counts, -vv also the solver logs.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+    /// No progress or warnings on stderr; errors only.
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    pub quiet: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long, global = true)]
+    pub threads: Option<usize>,
+    #[command(subcommand)]
+    pub cmd: Cmd,
+}
+
+/// The subcommands.
+#[derive(Subcommand, Debug)]
+pub enum Cmd {
+    /// Segment meshes (the embedded snowman when none is given): .seg, labels, PLY, VTK, PNG, JSON.
+    Segment(SegmentArgs),
+    /// Print a mesh's validation report (counts, bounding box, area, defects).
+    Info(InfoArgs),
+    /// Per-vertex mean curvature H (cotangent Laplace-Beltrami) as an artifact.
+    Curvature(StageIo),
+    /// The curvature-weighted affinity matrix, eq. (2.1)-(2.2), as an artifact.
+    Affinity(AffinityArgs),
+    /// The --eigs smallest non-trivial eigenpairs of the affinity matrix as an artifact.
+    Spectra(SpectraArgs),
+    /// Shape diameter function (per vertex and per face) as an artifact.
+    Sdf(SdfArgs),
+    /// Step 1: the SMCMR minimiser u* of each channel of f, as an artifact.
+    Solve(SolveArgs),
+    /// Step 2: cluster u* into K parts and clean up; writes a labels artifact and optionally a .seg.
+    Cluster(ClusterArgs),
+    /// Score a segmentation against human segmentations (Princeton benchmark metrics).
+    Evaluate(EvaluateArgs),
+    /// Run the Princeton benchmark protocol (K = k_mode per mesh, or -k) and write tables.
+    Psb(PsbArgs),
+    /// Write an artifact as a plain array: .npy, .csv, or .mtx for matrices.
+    Export(ExportArgs),
+    /// Run an experiment manifest (TOML): meshes in parallel, cached stages, tables, report.
+    Run(RunArgs),
+    /// Show each target of a manifest as fresh, stale or missing, without running anything.
+    Status(ManifestArg),
+    /// Remove cache entries no given manifest references (or all with --all).
+    Clean(CleanArgs),
+    /// Merge the finished rows of a manifest's shards into tables and report.md.
+    Report(ManifestArg),
+}
+
+/// `run`.
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// The manifest (TOML), e.g. pipelines/demo.toml.
+    pub manifest: PathBuf,
+    /// Run only shard I of N (0 <= I < N) of the work items, e.g. 0/4.
+    #[arg(long)]
+    pub shard: Option<String>,
+}
+
+/// `status`, `report`.
+#[derive(Args, Debug)]
+pub struct ManifestArg {
+    /// The manifest (TOML).
+    pub manifest: PathBuf,
+}
+
+/// `clean`.
+#[derive(Args, Debug)]
+pub struct CleanArgs {
+    /// Manifests whose cache entries are kept (their cache folders are cleaned).
+    pub manifests: Vec<PathBuf>,
+    /// Cache folder to clean (default: the manifests' own).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Remove every entry.
+    #[arg(long)]
+    pub all: bool,
+}
+
+/// `info`.
+#[derive(Args, Debug)]
+pub struct InfoArgs {
+    /// Mesh file (.off, .obj, .ply, .stl).
+    pub mesh: PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The mesh, the output artifact and the cache of a stage subcommand.
+#[derive(Args, Debug)]
+pub struct StageIo {
+    /// Mesh file (.off, .obj, .ply, .stl).
+    pub mesh: PathBuf,
+    /// Output artifact.
+    #[arg(short, long)]
+    pub out: PathBuf,
+    /// Cache directory for the upstream stages computed on the way (and this one).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+/// `affinity`.
+#[derive(Args, Debug)]
+pub struct AffinityArgs {
+    #[command(flatten)]
+    pub io: StageIo,
+    /// Use this curvature artifact instead of computing it.
+    #[arg(long)]
+    pub curvature: Option<PathBuf>,
+    /// sigma of the affinity weights (2.2), in (0, 1].
+    #[arg(long)]
+    pub affinity_sigma: Option<f64>,
+}
+
+/// `spectra`.
+#[derive(Args, Debug)]
+pub struct SpectraArgs {
+    #[command(flatten)]
+    pub io: StageIo,
+    /// Use this curvature artifact instead of computing it.
+    #[arg(long, conflicts_with = "affinity")]
+    pub curvature: Option<PathBuf>,
+    /// Use this affinity artifact instead of computing it.
+    #[arg(long)]
+    pub affinity: Option<PathBuf>,
+    /// sigma of the affinity weights (2.2), in (0, 1].
+    #[arg(long)]
+    pub affinity_sigma: Option<f64>,
+    /// Number of non-trivial eigenpairs.
+    #[arg(long)]
+    pub eigs: Option<usize>,
+}
+
+/// `sdf`.
+#[derive(Args, Debug)]
+pub struct SdfArgs {
+    #[command(flatten)]
+    pub io: StageIo,
+    /// SDF rays per cone.
+    #[arg(long)]
+    pub rays: Option<usize>,
+    /// SDF cone opening angle, degrees.
+    #[arg(long)]
+    pub cone: Option<f64>,
+    /// SDF ray caster: bvh (built in) or embree (builds with `--features embree` only).
+    #[arg(long, value_parser = enum_arg::<RayBackend>)]
+    pub ray_backend: Option<RayBackend>,
+}
+
+/// `solve`.
+#[derive(Args, Debug)]
+pub struct SolveArgs {
+    #[command(flatten)]
+    pub io: StageIo,
+    /// Use this eigenpairs artifact as f (spectral mode).
+    #[arg(long, conflicts_with = "sdf")]
+    pub spectra: Option<PathBuf>,
+    /// Use this SDF artifact as f (SDF mode).
+    #[arg(long)]
+    pub sdf: Option<PathBuf>,
+    #[command(flatten)]
+    pub feature: FeatureFlags,
+    #[command(flatten)]
+    pub solve: SolveFlags,
+}
+
+/// `cluster`.
+#[derive(Args, Debug)]
+pub struct ClusterArgs {
+    #[command(flatten)]
+    pub io: StageIo,
+    /// Use this u* artifact (from `smcmr solve`) instead of computing it.
+    #[arg(long)]
+    pub u: Option<PathBuf>,
+    /// Also write the per-input-face labels as a .seg file.
+    #[arg(long)]
+    pub seg: Option<PathBuf>,
+    #[command(flatten)]
+    pub params: ParamFlags,
+}
+
+/// `segment`.
+#[derive(Args, Debug)]
+pub struct SegmentArgs {
+    /// Mesh files (.off, .obj, .ply, .stl); none: the embedded snowman.
+    pub meshes: Vec<PathBuf>,
+    /// Output directory.
+    #[arg(short, long, default_value = "out")]
+    pub out: PathBuf,
+    /// Cache directory for stage artifacts (eigenvectors, SDF, ...) shared across runs.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Write only the .seg files (no PLY, VTK, PNG, JSON).
+    #[arg(long)]
+    pub seg_only: bool,
+    #[command(flatten)]
+    pub params: ParamFlags,
+}
+
+/// `evaluate`.
+#[derive(Args, Debug)]
+pub struct EvaluateArgs {
+    /// The segmentation to score (.seg, one label per face).
+    pub seg: PathBuf,
+    /// Human segmentations: .seg files or folders of them.
+    #[arg(long, required = true, num_args = 1..)]
+    pub human: Vec<PathBuf>,
+    /// The mesh the labels refer to (needed for areas and cut distances).
+    #[arg(long)]
+    pub mesh: PathBuf,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `psb`.
+#[derive(Args, Debug)]
+pub struct PsbArgs {
+    /// Benchmark folder (off/, seg/, meshes.tsv) [default: $SMCMR_PSB, else ../shared/psb unpacked].
+    #[arg(long)]
+    pub psb: Option<PathBuf>,
+    /// Mesh ids (comma-separated); default: all in meshes.tsv.
+    #[arg(long, value_delimiter = ',')]
+    pub ids: Vec<u32>,
+    /// Only ids with id % M == R, given as R/M (e.g. 1/4).
+    #[arg(long)]
+    pub subset: Option<String>,
+    /// Output directory (tables, per-mesh outputs).
+    #[arg(short, long, default_value = "results/psb")]
+    pub out: PathBuf,
+    /// Cache directory for stage artifacts.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Write every per-mesh output (PLY, VTK, PNG, JSON), not just .seg.
+    #[arg(long)]
+    pub all_outputs: bool,
+    /// Skip scoring (time the segmentation alone).
+    #[arg(long)]
+    pub no_eval: bool,
+    #[command(flatten)]
+    pub params: ParamFlags,
+}
+
+/// `export`.
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    /// The artifact.
+    pub artifact: PathBuf,
+    /// Output file: .npy, .csv, or .mtx (matrices).
+    #[arg(short, long)]
+    pub out: PathBuf,
+    /// Which field of an SDF artifact: raw (per face, mesh units), normalized (per face), vertex (raw), vertex-normalized [default: raw].
+    #[arg(long)]
+    pub field: Option<String>,
+}
+
+/// Parses a parameter enum (`Feature`, `Method`, ...) by its manifest spelling.
+fn enum_arg<T: serde::de::DeserializeOwned>(s: &str) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(s.to_string())).map_err(|e| {
+        // serde's message lists the allowed spellings: "unknown variant `x`, expected one of ..."
+        e.to_string()
+    })
+}
+
+/// Flags of the shape-function stages (curvature, affinity, spectra, sdf).
+#[derive(Args, Debug, Default)]
+pub struct FeatureFlags {
+    /// Shape function f: spectral | sdf.
+    #[arg(long, value_parser = enum_arg::<Feature>)]
+    pub feature: Option<Feature>,
+    /// Eigenpairs computed (spectral).
+    #[arg(long)]
+    pub eigs: Option<usize>,
+    /// Spectral channels d: eigenvectors used by step 1.
+    #[arg(short)]
+    pub d: Option<usize>,
+    /// sigma of the affinity weights (2.2), in (0, 1] (spectral).
+    #[arg(long)]
+    pub affinity_sigma: Option<f64>,
+    /// SDF rays per cone.
+    #[arg(long)]
+    pub rays: Option<usize>,
+    /// SDF cone opening angle, degrees.
+    #[arg(long)]
+    pub cone: Option<f64>,
+    /// SDF ray caster: bvh (built in) | embree (builds with `--features embree` only).
+    #[arg(long, value_parser = enum_arg::<RayBackend>)]
+    pub ray_backend: Option<RayBackend>,
+}
+
+/// Flags of step 1 (`solve`).
+#[derive(Args, Debug, Default)]
+pub struct SolveFlags {
+    /// Exponent p of phi(t) = t^p, in (0, 2] (p < 1 induces sparse gradients).
+    #[arg(long)]
+    pub p: Option<f64>,
+    /// Length regulariser alpha.
+    #[arg(long)]
+    pub alpha: Option<f64>,
+    /// Smooth regulariser beta (0: piecewise constant; > 0: adaptive beta(x)).
+    #[arg(long)]
+    pub beta: Option<f64>,
+    /// sigma of the boundary weights (4.15), in units of the mean squared neighbour difference of f.
+    #[arg(long)]
+    pub boundary_sigma: Option<f64>,
+    /// Relative-change stopping tolerance.
+    #[arg(long)]
+    pub tol: Option<f64>,
+    /// Iteration cap (pfb and exact schemes).
+    #[arg(long)]
+    pub max_iter: Option<usize>,
+    /// Minimisation scheme: irls (early-stopped lagged diffusivity) | pfb (the paper's 4.14) | exact.
+    #[arg(long, value_parser = enum_arg::<SchemeName>)]
+    pub scheme: Option<SchemeName>,
+    /// IRLS outer iterations.
+    #[arg(long)]
+    pub outer: Option<usize>,
+    /// IRLS conjugate-gradient steps per outer iteration.
+    #[arg(long)]
+    pub cg_max: Option<usize>,
+}
+
+/// Flags of step 2 (`cluster`, `labels`).
+#[derive(Args, Debug, Default)]
+pub struct ClusterFlags {
+    /// Number of parts K (seeded clustering: the number of seeds).
+    #[arg(short)]
+    pub k: Option<usize>,
+    /// Clustering: kmeans | dp (optimal 1-D thresholds, one channel) | seeded (one part per --seeds vertex).
+    #[arg(long, value_parser = enum_arg::<Method>)]
+    pub method: Option<Method>,
+    /// k-means restarts.
+    #[arg(long)]
+    pub restarts: Option<usize>,
+    /// Random seed (k-means++).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Seed vertices for --method seeded, one per part (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub seeds: Option<Vec<usize>>,
+    /// Clean-up: none (raw clusters) | area (merge pieces under --min-area) | k (then merge down to K).
+    #[arg(long, value_parser = enum_arg::<Cleanup>)]
+    pub cleanup: Option<Cleanup>,
+    /// Minimum piece area for the clean-up, fraction of the surface area.
+    #[arg(long)]
+    pub min_area: Option<f64>,
+}
+
+/// Every parameter flag.
+#[derive(Args, Debug, Default)]
+pub struct ParamFlags {
+    #[command(flatten)]
+    pub feature: FeatureFlags,
+    #[command(flatten)]
+    pub solve: SolveFlags,
+    #[command(flatten)]
+    pub cluster: ClusterFlags,
+}
+
+/// Lays the flags that were given over `p`, recording each given parameter's name.
+macro_rules! lay {
+    ($p:ident, $set:ident, $src:expr; $($f:ident),* ; $($o:ident),*) => {{
+        $( if let Some(v) = $src.$f.clone() { $p.$f = v; $set.push(stringify!($f)); } )*
+        $( if let Some(v) = $src.$o.clone() { $p.$o = Some(v); $set.push(stringify!($o)); } )*
+    }};
+}
+
+impl FeatureFlags {
+    /// Lays the given flags over `p`; pushes their parameter names onto `set`.
+    pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
+        lay!(p, set, self; feature, eigs, affinity_sigma, rays, cone, ray_backend; d);
+    }
+}
+
+impl SolveFlags {
+    /// Lays the given flags over `p`; pushes their parameter names onto `set`.
+    pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
+        lay!(p, set, self; p, beta, boundary_sigma, tol, max_iter, scheme, outer, cg_max; alpha);
+    }
+}
+
+impl ClusterFlags {
+    /// Lays the given flags over `p`; pushes their parameter names onto `set`.
+    pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
+        lay!(p, set, self; restarts, seed, seeds, min_area; k, method, cleanup);
+    }
+}
+
+impl ParamFlags {
+    /// [`Params::default`] with the given flags laid over it, and the names of the
+    /// parameters that were given.
+    pub fn apply(&self) -> (Params, Vec<&'static str>) {
+        let mut p = Params::default();
+        let mut set = Vec::new();
+        self.feature.apply(&mut p, &mut set);
+        self.solve.apply(&mut p, &mut set);
+        self.cluster.apply(&mut p, &mut set);
+        (p, set)
+    }
+}
+
+/// The clap command with every parameter flag's `[default: ...]` read from
+/// [`Params::default_text`].
+pub fn command() -> clap::Command {
+    fn with_defaults(mut c: clap::Command) -> clap::Command {
+        let ids: Vec<String> = c.get_arguments().map(|a| a.get_id().to_string()).collect();
+        for id in ids {
+            if let Some(d) = Params::default_text(&id) {
+                c = c.mut_arg(&id, |a| {
+                    let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
+                    a.help(format!("{help} [default: {d}]"))
+                });
+            }
+        }
+        let subs: Vec<String> = c
+            .get_subcommands()
+            .map(|s| s.get_name().to_string())
+            .collect();
+        for s in subs {
+            c = c.mut_subcommand(&s, with_defaults);
+        }
+        c
+    }
+    with_defaults(Cli::command())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::FromArgMatches;
+
+    fn parse(args: &[&str]) -> Cli {
+        let m = command()
+            .try_get_matches_from(std::iter::once("smcmr").chain(args.iter().copied()))
+            .unwrap();
+        Cli::from_arg_matches(&m).unwrap()
+    }
+
+    #[test]
+    fn no_flag_means_params_default() {
+        for sub in ["segment", "psb"] {
+            let (p, set) = match parse(&[sub]).cmd {
+                Cmd::Segment(a) => a.params.apply(),
+                Cmd::Psb(a) => a.params.apply(),
+                _ => unreachable!(),
+            };
+            assert_eq!(p, Params::default(), "{sub}");
+            assert!(set.is_empty());
+        }
+    }
+
+    #[test]
+    fn every_parameter_has_a_flag_and_no_flag_a_default_of_its_own() {
+        let c = command();
+        let seg = c.find_subcommand("segment").unwrap();
+        for n in pipeline::params::NAMES {
+            let a = seg
+                .get_arguments()
+                .find(|a| a.get_id() == *n)
+                .unwrap_or_else(|| panic!("segment has no flag for {n}"));
+            assert!(
+                a.get_default_values().is_empty(),
+                "{n} has a clap default; defaults live in Params::default()"
+            );
+            if let Some(d) = Params::default_text(n) {
+                let help = a.get_help().unwrap().to_string();
+                assert!(help.ends_with(&format!("[default: {d}]")), "{n}: {help}");
+            }
+        }
+    }
+
+    #[test]
+    fn help_defaults_are_the_params_defaults() {
+        let c = command();
+        let seg = c.find_subcommand("segment").unwrap();
+        let help = |n: &str| {
+            seg.get_arguments()
+                .find(|a| a.get_id() == n)
+                .unwrap()
+                .get_help()
+                .unwrap()
+                .to_string()
+        };
+        let d = Params::default();
+        assert!(help("p").ends_with(&format!("[default: {}]", d.p)));
+        assert!(help("boundary_sigma").ends_with(&format!("[default: {}]", d.boundary_sigma)));
+        assert!(help("affinity_sigma").ends_with(&format!("[default: {}]", d.affinity_sigma)));
+        assert!(help("eigs").ends_with(&format!("[default: {}]", d.eigs)));
+        assert!(help("restarts").ends_with(&format!("[default: {}]", d.restarts)));
+    }
+
+    #[test]
+    fn flags_land_on_their_parameters() {
+        let Cmd::Segment(a) = parse(&[
+            "segment",
+            "-k",
+            "5",
+            "-d",
+            "3",
+            "--p",
+            "0.7",
+            "--boundary-sigma",
+            "4",
+            "--affinity-sigma",
+            "0.3",
+            "--method",
+            "kmeans",
+            "--cleanup",
+            "none",
+            "--eigs",
+            "9",
+        ])
+        .cmd
+        else {
+            unreachable!()
+        };
+        let (p, mut set) = a.params.apply();
+        assert_eq!(
+            (p.k, p.d, p.p, p.boundary_sigma, p.affinity_sigma, p.eigs),
+            (Some(5), Some(3), 0.7, 4.0, 0.3, 9)
+        );
+        assert_eq!(
+            (p.method, p.cleanup),
+            (Some(Method::Kmeans), Some(Cleanup::None))
+        );
+        set.sort();
+        assert_eq!(
+            set,
+            [
+                "affinity_sigma",
+                "boundary_sigma",
+                "cleanup",
+                "d",
+                "eigs",
+                "k",
+                "method",
+                "p"
+            ]
+        );
+    }
+}
