@@ -1,5 +1,6 @@
 //! Triangle meshes for smcmr: reading (OFF, OBJ, PLY), writing (PLY, VTK, OBJ, `.seg`),
-//! topology (vertex adjacency, components) and a validation report.
+//! topology (vertex adjacency, components), a validation report, and atomic writes of one
+//! file or a set of files ([`atomic`]).
 //!
 //! Every reader returns a [`Mesh`]: vertices in the file's units, triangles with `u32`
 //! indices, and for every triangle the index of the input polygon it came from
@@ -9,6 +10,7 @@
 //! Readers never panic and never allocate from an untrusted count before the data proves
 //! it: every failure is a [`MeshError`] naming the file and the line or byte offset.
 
+pub mod atomic;
 pub mod error;
 pub mod geometry;
 pub mod obj;
@@ -20,6 +22,7 @@ pub mod topology;
 pub mod vec3;
 pub mod vtk;
 
+pub use atomic::{write_all_atomic, write_all_atomic_with, write_atomic, write_atomic_with};
 pub use error::MeshError;
 pub use geometry::{face_areas, face_normals, vertex_areas, vertex_normals};
 pub use topology::{vertex_components, VertexGraph};
@@ -169,26 +172,4 @@ pub fn read_with_bytes(path: &Path) -> Result<(Mesh, Vec<u8>), MeshError> {
     }
     mesh.validate(&name)?;
     Ok((mesh, bytes))
-}
-
-/// Writes `contents` to `path` atomically: a temporary file in the same folder, then a rename,
-/// so a crash never leaves a half-written file.
-///
-/// # Errors
-/// [`MeshError::Io`] naming `path`.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<(), MeshError> {
-    let name = path.display().to_string();
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let file_name = path.file_name().and_then(|f| f.to_str()).unwrap_or("out");
-    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
-    let k = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = dir.join(format!(".{file_name}.tmp{}-{k}", std::process::id()));
-    std::fs::write(&tmp, contents).map_err(|e| MeshError::io(&name, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        MeshError::io(&name, e)
-    })
 }
