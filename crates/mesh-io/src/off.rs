@@ -94,7 +94,13 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
     let mut lc = l0;
     if rest.is_empty() {
         let (l, s) = lines.next_line(file)?.ok_or_else(|| {
-            MeshError::invalid(file, "truncated: no vertex/face counts after the header")
+            MeshError::parse(
+                file,
+                Location::Line(lines.line.max(l0)),
+                format!(
+                    "truncated: file ends after the '{magic}' header, before the vertex/face counts"
+                ),
+            )
         })?;
         lc = l;
         rest = s.split_ascii_whitespace().collect();
@@ -113,12 +119,9 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
     let cap = bytes.len() / 6;
     let mut vertices = Vec::with_capacity(nv.min(cap));
     for k in 0..nv {
-        let (l, s) = lines.next_line(file)?.ok_or_else(|| {
-            MeshError::invalid(
-                file,
-                format!("truncated: header promises {nv} vertices, file ends after {k}"),
-            )
-        })?;
+        let (l, s) = lines
+            .next_line(file)?
+            .ok_or_else(|| truncated(file, &lines, lc, (nv, nf), k, false))?;
         let mut t = s.split_ascii_whitespace();
         let mut p = [0.0f64; 3];
         for (c, slot) in p.iter_mut().enumerate() {
@@ -151,12 +154,9 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
     let mut source_face = Vec::with_capacity(nf.min(cap));
     let mut poly: Vec<u32> = Vec::with_capacity(8);
     for k in 0..nf {
-        let (l, s) = lines.next_line(file)?.ok_or_else(|| {
-            MeshError::invalid(
-                file,
-                format!("truncated: header promises {nf} faces, file ends after {k}"),
-            )
-        })?;
+        let (l, s) = lines
+            .next_line(file)?
+            .ok_or_else(|| truncated(file, &lines, lc, (nv, nf), k, true))?;
         let mut t = s.split_ascii_whitespace();
         let ntok = t.next().unwrap_or("");
         let n: usize = ntok.parse().map_err(|_| {
@@ -209,6 +209,44 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
         source_face,
         n_input_faces: nf,
     })
+}
+
+/// The error for a file that ends after `got` of the `nv` vertices (`faces == false`) or
+/// `nf` faces promised by the counts on line `lc`; located at the file's last line.
+fn truncated(
+    file: &str,
+    lines: &Lines<'_>,
+    lc: usize,
+    (nv, nf): (usize, usize),
+    got: usize,
+    faces: bool,
+) -> MeshError {
+    let (expected, one, many) = if faces {
+        (nf, "face", "faces")
+    } else {
+        (nv, "vertex", "vertices")
+    };
+    let after = if got == 0 {
+        format!("before the first {one}")
+    } else {
+        format!("after {}", count(got, one, many))
+    };
+    MeshError::parse(
+        file,
+        Location::Line(lines.line.max(lc)),
+        format!(
+            "truncated: the counts on line {lc} promise {} and {}, expected {} but the file \
+             ends {after}",
+            count(nv, "vertex", "vertices"),
+            count(nf, "face", "faces"),
+            count(expected, one, many),
+        ),
+    )
+}
+
+/// `n` with the singular or plural noun.
+fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
 }
 
 /// Fan-triangulates polygon `poly` (input face `face`) into `tris`/`src`.
@@ -278,7 +316,7 @@ mod tests {
         assert!(err("PLY\n3 1 0\n").contains("line 1: expected 'OFF'"));
         assert!(err("OFF\n3 x 0\n").contains("line 2: face count 'x'"));
         assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n")
-            .contains("truncated: header promises 3 vertices, file ends after 2"));
+            .contains("line 4: truncated: the counts on line 2 promise 3 vertices and 1 face, expected 3 vertices but the file ends after 2 vertices"));
         assert!(err("OFF\n3 1 0\n0 0 0\n1 a 0\n0 1 0\n3 0 1 2\n")
             .contains("line 4: vertex 1: 'a' is not a number"));
         assert!(err("OFF\n3 1 0\n0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n").contains("not finite"));
@@ -291,12 +329,46 @@ mod tests {
         assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n2 0 1\n").contains("face 0 has 2 vertices"));
         assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1\n").contains("lists 2 of its 3"));
         assert!(err("OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
-            .contains("promises 2 faces, file ends after 1"));
+            .contains("line 6: truncated: the counts on line 2 promise 3 vertices and 2 faces, expected 2 faces but the file ends after 1 face"));
         assert!(err("OFF\n1\n").contains("missing face count"));
         let bin = parse("t.off", b"OFF\n0 1 0 0\n\x00\x01\x02\x03\xff\n")
             .unwrap_err()
             .to_string();
         assert!(bin.contains("line 3: not valid text"), "{bin}");
+    }
+
+    #[test]
+    fn one_line_files_say_what_is_missing() {
+        // counts on the header line and nothing else: not "after 0 vertices"
+        assert_eq!(
+            err("OFF 3 1 0"),
+            "t.off: line 1: truncated: the counts on line 1 promise 3 vertices and 1 face, \
+             expected 3 vertices but the file ends before the first vertex"
+        );
+        assert_eq!(
+            err("OFF 3 1 0\n# nothing else\n"),
+            "t.off: line 2: truncated: the counts on line 1 promise 3 vertices and 1 face, \
+             expected 3 vertices but the file ends before the first vertex"
+        );
+        // only the magic
+        assert_eq!(
+            err("OFF\n"),
+            "t.off: line 1: truncated: file ends after the 'OFF' header, before the vertex/face counts"
+        );
+        assert_eq!(
+            err("COFF"),
+            "t.off: line 1: truncated: file ends after the 'COFF' header, before the vertex/face counts"
+        );
+        // vertices complete, no face at all
+        assert!(err("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n").ends_with(
+            "line 5: truncated: the counts on line 2 promise 3 vertices and 1 face, \
+             expected 1 face but the file ends before the first face"
+        ));
+        // the path is named exactly as given, not its stem
+        let e = parse("../data/My Mesh.OFF", b"OFF\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("../data/My Mesh.OFF: line 1: "), "{e}");
     }
 
     #[test]
