@@ -20,8 +20,22 @@ pub const DEFAULT_MIN_AREA_FRACTION: f64 = 0.01;
 /// 3. With `max_parts = Some(K)`, merging of the smallest piece (same rule) continues until at
 ///    most K pieces remain.
 ///
-/// Pieces without any neighbour (a component of the mesh that is one piece) are never
-/// merged, so fewer than K pieces may be impossible; then more than K remain.
+/// 0. First, every *isolated* triangle (no edge neighbour: a degenerate triangle whose
+///    corners are one vertex, or a lone floating triangle) is attached to a non-isolated
+///    triangle, its *anchor*, and belongs to the anchor's piece from the start (its own
+///    label is dropped, its area joins the piece). The anchor is, among the non-isolated
+///    triangles sharing a vertex with it, the one with the nearest centroid (Euclidean,
+///    ties to the lower index); isolated triangles that share vertices only with other
+///    isolated ones take the anchor of such a neighbour (breadth-first); the rest take the
+///    non-isolated triangle with the nearest centroid (brute force, O(r n) for r such
+///    triangles). So a degenerate face never becomes a part of its own, and with
+///    `Some(K)` the result has exactly K parts whenever the mesh has at least K triangles
+///    that are not isolated and no edge-connected component beyond the K-th.
+///    When every triangle is isolated (a triangle soup), nothing is attached.
+///
+/// Pieces without any neighbour (an edge-connected component of the mesh that is one
+/// piece) are never merged, so fewer than K pieces may be impossible; then more than K
+/// remain.
 /// Output: one label per input face, the pieces numbered `0..m-1` by first occurrence
 /// (face 0 has label 0). Input `face_labels`: one label per input face (triangles take the
 /// label of their input face). Areas in squared mesh units; the fraction is dimensionless.
@@ -60,12 +74,15 @@ pub fn cleanup(
     let (off, nb) = triangle_adjacency(mesh);
     let areas = mesh_io::face_areas(mesh);
 
+    // 0. isolated triangles follow their anchor
+    let anchor = anchors(mesh, &off);
+
     // 1. pieces
     let mut piece = vec![u32::MAX; nt];
     let mut n_pieces = 0usize;
     let mut stack = Vec::new();
     for s in 0..nt {
-        if piece[s] != u32::MAX {
+        if piece[s] != u32::MAX || anchor[s] as usize != s {
             continue;
         }
         piece[s] = n_pieces as u32;
@@ -81,6 +98,9 @@ pub fn cleanup(
         }
         n_pieces += 1;
     }
+    for t in 0..nt {
+        piece[t] = piece[anchor[t] as usize];
+    }
     let mut g = PieceGraph {
         area: vec![0.0; n_pieces],
         label: vec![0; n_pieces],
@@ -91,7 +111,7 @@ pub fn cleanup(
     for t in 0..nt {
         let p = piece[t] as usize;
         g.area[p] += areas[t];
-        g.label[p] = tri_label[t];
+        g.label[p] = tri_label[anchor[t] as usize];
         for &u in &nb[off[t]..off[t + 1]] {
             let q = piece[u as usize] as usize;
             if q != p {
@@ -134,6 +154,105 @@ pub fn cleanup(
             *map.entry(p).or_insert(next)
         })
         .collect())
+}
+
+/// For every triangle its anchor (step 0 of [`cleanup`]): itself when it has an edge
+/// neighbour (`off[t] < off[t + 1]`) or when every triangle is isolated, else a
+/// non-isolated triangle.
+fn anchors(mesh: &Mesh, off: &[usize]) -> Vec<u32> {
+    let nt = mesh.n_triangles();
+    let isolated: Vec<bool> = (0..nt).map(|t| off[t] == off[t + 1]).collect();
+    let mut anchor: Vec<u32> = (0..nt as u32).collect();
+    if !isolated.contains(&true) || !isolated.contains(&false) {
+        return anchor;
+    }
+    let centroid = |t: usize| {
+        let tri = mesh.triangles[t];
+        let mut c = [0.0; 3];
+        for &v in &tri {
+            let p = mesh.vertices[v as usize];
+            for k in 0..3 {
+                c[k] += p[k] / 3.0;
+            }
+        }
+        c
+    };
+    let d2 = |a: [f64; 3], b: [f64; 3]| (0..3).map(|k| (a[k] - b[k]).powi(2)).sum::<f64>();
+    // the nearest of `candidates` (non-isolated triangles) to triangle t; ties: lower index
+    let nearest = |t: usize, candidates: &mut dyn Iterator<Item = usize>| {
+        let c = centroid(t);
+        let mut best: Option<(f64, usize)> = None;
+        for u in candidates {
+            let e = d2(c, centroid(u));
+            if best.is_none_or(|(be, bu)| e < be || (e == be && u < bu)) {
+                best = Some((e, u));
+            }
+        }
+        best.map(|b| b.1)
+    };
+    // triangles of each vertex (CSR), each triangle listed once per distinct corner
+    let nv = mesh.n_vertices();
+    let mut vo = vec![0usize; nv + 1];
+    let corners = |t: usize| {
+        let mut c = mesh.triangles[t];
+        c.sort_unstable();
+        [
+            Some(c[0]),
+            (c[1] != c[0]).then_some(c[1]),
+            (c[2] != c[1]).then_some(c[2]),
+        ]
+    };
+    for t in 0..nt {
+        for v in corners(t).into_iter().flatten() {
+            vo[v as usize + 1] += 1;
+        }
+    }
+    for v in 0..nv {
+        vo[v + 1] += vo[v];
+    }
+    let mut fill = vo.clone();
+    let mut vt = vec![0u32; vo[nv]];
+    for t in 0..nt {
+        for v in corners(t).into_iter().flatten() {
+            vt[fill[v as usize]] = t as u32;
+            fill[v as usize] += 1;
+        }
+    }
+    let around = |t: usize| {
+        corners(t).into_iter().flatten().flat_map(|v| {
+            vt[vo[v as usize]..vo[v as usize + 1]]
+                .iter()
+                .map(|&u| u as usize)
+        })
+    };
+    // isolated triangles sharing a vertex with a non-isolated one, then breadth-first
+    let mut done = vec![false; nt];
+    let mut queue = std::collections::VecDeque::new();
+    for t in (0..nt).filter(|&t| isolated[t]) {
+        if let Some(a) = nearest(t, &mut around(t).filter(|&u| !isolated[u])) {
+            anchor[t] = a as u32;
+            done[t] = true;
+            queue.push_back(t);
+        }
+    }
+    while let Some(t) = queue.pop_front() {
+        for u in around(t) {
+            if isolated[u] && !done[u] {
+                anchor[u] = anchor[t];
+                done[u] = true;
+                queue.push_back(u);
+            }
+        }
+    }
+    // the rest: nearest centroid over all non-isolated triangles
+    for t in 0..nt {
+        if isolated[t] && !done[t] {
+            if let Some(a) = nearest(t, &mut (0..nt).filter(|&u| !isolated[u])) {
+                anchor[t] = a as u32;
+            }
+        }
+    }
+    anchor
 }
 
 /// Total f64 order for the heap (areas are finite and non-negative).
@@ -336,6 +455,66 @@ mod tests {
         let n_parts = 1 + *out.iter().max().unwrap() as usize;
         assert_eq!(n_parts, 3);
         assert_eq!(cleanup(&m, &q, 0.0, Some(4)).unwrap(), q);
+    }
+
+    /// The 10 x 10 grid plus extra triangles `extra` (over extra vertices `pts`), each its
+    /// own input face.
+    fn grid_plus(pts: &[[f64; 3]], extra: &[[u32; 3]]) -> Mesh {
+        let g = grid(10, 10);
+        let mut v = g.vertices.clone();
+        v.extend_from_slice(pts);
+        let mut t = g.triangles.clone();
+        t.extend_from_slice(extra);
+        Mesh::from_triangles(v, t).unwrap()
+    }
+
+    #[test]
+    fn isolated_and_degenerate_faces_join_the_nearest_part_and_k_is_kept() {
+        // four quadrants; vertex 0 is the grid corner (0, 0), in quadrant 0; vertex 120 is
+        // (10, 10), in quadrant 3. Extra: a degenerate face [0, 0, 0] labelled 9, a
+        // degenerate face at vertex 120 labelled 0 (the "wrong" part), a floating triangle
+        // near (10, 0) labelled 5 and a degenerate face on it labelled 6.
+        let m = grid_plus(
+            &[[11.0, 0.0, 0.0], [12.0, 0.0, 0.0], [11.0, 1.0, 0.0]],
+            &[[0, 0, 0], [120, 120, 120], [121, 122, 123], [121, 121, 121]],
+        );
+        let mut l = paint(10, 10, |i, j| u32::from(i >= 5) + 2 * u32::from(j >= 5));
+        l.extend([9, 0, 5, 6]);
+        let quadrants = paint(10, 10, |i, j| u32::from(i >= 5) + 2 * u32::from(j >= 5));
+        for k in [4, 3, 2, 1] {
+            let out = cleanup(&m, &l, 0.0, Some(k)).unwrap();
+            let n_parts = 1 + *out.iter().max().unwrap() as usize;
+            assert_eq!(n_parts, k, "K = {k}: {out:?}");
+            // each extra face has the part of the grid triangle it is attached to
+            assert_eq!(out[200], out[0], "degenerate face at vertex 0");
+            assert_eq!(out[201], out[199], "degenerate face at vertex 120");
+            assert_eq!(
+                out[202], out[18],
+                "floating triangle, nearest is square (9, 0)"
+            );
+            assert_eq!(
+                out[203], out[18],
+                "degenerate face on the floating triangle"
+            );
+            if k == 4 {
+                assert_eq!(&out[..200], &quadrants[..]);
+            }
+        }
+        // without K the zero-area faces do not survive as parts either
+        let out = cleanup(&m, &l, 0.0, None).unwrap();
+        assert_eq!(&out[..200], &quadrants[..]);
+        assert_eq!(out[200..], [0, 3, 1, 1]);
+    }
+
+    #[test]
+    fn a_triangle_soup_keeps_its_triangles() {
+        // every triangle isolated: nothing to attach to, nothing merged
+        let m = Mesh::from_triangles(
+            vec![[0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [5.0, 0.0, 0.0]],
+            vec![[0, 1, 2], [3, 3, 3]],
+        )
+        .unwrap();
+        assert_eq!(cleanup(&m, &[4, 4], 0.5, Some(1)).unwrap(), vec![0, 1]);
     }
 
     #[test]
