@@ -24,8 +24,14 @@ pub enum Error {
         /// Vertex index.
         vertex: usize,
     },
-    /// More clusters requested than distinct points.
-    #[error("k = {k} clusters requested but the data has only {distinct} distinct points")]
+    /// K is not achievable: more clusters requested than there are distinct points of u*
+    /// (one value per vertex, d channels; equal points always share a cluster). Returned
+    /// by [`crate::kmeans()`], [`crate::optimal_1d()`] and [`crate::seeded()`]; a caller
+    /// can match it to explain why u* is so flat (e.g. a constant shape function).
+    #[error(
+        "u* has only {distinct} distinct {}, cannot make {k} parts",
+        if *.distinct == 1 { "value" } else { "values" }
+    )]
     TooManyClusters {
         /// Requested clusters.
         k: usize,

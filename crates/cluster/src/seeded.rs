@@ -13,7 +13,8 @@ use crate::{Clustering, Error};
 ///
 /// # Errors
 /// As [`Points::from_channels`]; [`Error::Parameter`] for no seed;
-/// [`Error::OutOfRange`] for a seed vertex `>= n`.
+/// [`Error::OutOfRange`] for a seed vertex `>= n`; [`Error::TooManyClusters`] when there
+/// are more seeds than distinct points of u* (some part would always be empty).
 pub fn seeded(channels: &[Vec<f64>], seed_vertices: &[usize]) -> Result<Clustering, Error> {
     let pts = Points::from_channels(channels)?;
     if seed_vertices.is_empty() {
@@ -31,6 +32,13 @@ pub fn seeded(channels: &[Vec<f64>], seed_vertices: &[usize]) -> Result<Clusteri
             });
         }
         flat.extend_from_slice(pts.row(s));
+    }
+    let distinct = pts.distinct_count();
+    if seed_vertices.len() > distinct {
+        return Err(Error::TooManyClusters {
+            k: seed_vertices.len(),
+            distinct,
+        });
     }
     let mut inertia = 0.0;
     let labels = (0..pts.n)
