@@ -109,7 +109,9 @@ fn embedded_default_segments_into_three_balls() {
     assert!(bottom[0] != middle[0] && middle[0] != top[0] && bottom[0] != top[0]);
     for f in [
         "snowman.ply",
-        "snowman.vtk",
+        "snowman.vtp",
+        "snowman.obj",
+        "snowman.mtl",
         "snowman.png",
         "snowman.json",
         "snowman.vlabels",

@@ -23,6 +23,8 @@ pub struct Segmentation {
     pub u: Artifact,
     /// Curvature, when it was computed.
     pub h: Option<Artifact>,
+    /// The per-vertex SDF (mesh units), when it was computed.
+    pub sdf: Option<Vec<f64>>,
     /// Per-vertex cluster labels.
     pub vertex_labels: Vec<u32>,
     /// Per-input-face labels (the benchmark's `.seg`).
@@ -79,6 +81,14 @@ pub fn segment(
         return Err(internal("artifacts"));
     };
     let f = stages::feature_channels(&feature, params)?;
+    let sdf = match feature.header.stage.as_str() {
+        "sdf" => Some(
+            stages::sdf_field(&feature, artifact::Domain::Vertex, stages::SdfValue::Raw)?
+                .channel(0)
+                .to_vec(),
+        ),
+        _ => None,
+    };
     let (Payload::Labels(vl), Payload::Labels(fl)) = (cl.payload, lab.payload) else {
         return Err(internal("labels"));
     };
@@ -87,6 +97,7 @@ pub fn segment(
         params: params.effective(Some(k)),
         f,
         h,
+        sdf,
         vertex_labels: vl.labels,
         face_labels: fl.labels,
         u,
@@ -101,7 +112,9 @@ pub fn segment(
 pub struct Outputs {
     /// `NAME.seg` (always useful; cheap).
     pub seg: bool,
-    /// `NAME.vlabels` per-vertex labels, coloured `NAME.ply`, `NAME.vtk`.
+    /// `NAME.vlabels` per-vertex labels, `NAME.ply` (integer labels, a colour per part),
+    /// `NAME.vtp` (VTK XML PolyData: f, u*, H, sdf and integer labels), `NAME.obj` with
+    /// `NAME.mtl` (a group and a material per part).
     pub meshes: bool,
     /// `NAME.png` preview.
     pub png: bool,
@@ -120,11 +133,19 @@ impl Default for Outputs {
     }
 }
 
-/// Writes the outputs of one segmentation into `dir` (created if missing). Every file is
-/// written atomically.
+/// Channels as one interleaved row-major array (n x d).
+fn interleave(ch: &[Vec<f64>]) -> Vec<f64> {
+    let n = ch.first().map_or(0, Vec::len);
+    (0..n).flat_map(|i| ch.iter().map(move |c| c[i])).collect()
+}
+
+/// Writes the outputs of one segmentation into `dir` (created if missing), as one set:
+/// every file is rendered in memory first and then written with
+/// [`mesh_io::write_all_atomic`], so a failure leaves either the complete set or an error
+/// naming the file that failed and the files not written.
 ///
 /// # Errors
-/// One line naming the file that could not be written.
+/// One line naming the file that could not be written (and what was not).
 pub fn write_outputs(
     dir: &Path,
     s: &Segmentation,
@@ -134,16 +155,14 @@ pub fn write_outputs(
     std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
     let name = &s.input.name;
     let mesh = &s.input.mesh;
-    let w = |file: String, bytes: &[u8]| -> Result<()> {
-        Ok(mesh_io::write_atomic(&dir.join(&file), bytes)?)
-    };
+    let internal = |e: String| Error::stage(&s.input.source, "outputs", e);
+    let mut files: Vec<(std::path::PathBuf, Vec<u8>)> = Vec::new();
+    let mut add =
+        |ext: &str, bytes: Vec<u8>| files.push((dir.join(format!("{name}.{ext}")), bytes));
     if out.seg {
-        w(
-            format!("{name}.seg"),
-            mesh_io::seg::to_string(&s.face_labels).as_bytes(),
-        )?;
+        add("seg", mesh_io::seg::to_string(&s.face_labels).into_bytes());
     }
-    // per-triangle labels from the per-input-face ones
+    // per-triangle labels from the per-input-face ones; one colour per part
     let tri_labels: Vec<u32> = mesh
         .source_face
         .iter()
@@ -155,90 +174,72 @@ pub fn write_outputs(
         .max()
         .map_or(0, |m| m as usize + 1);
     let pal = preview::palette(nparts.max(1));
-    let face_rgb: Vec<[u8; 3]> = tri_labels.iter().map(|&l| pal[l as usize]).collect();
     if out.meshes {
-        w(
-            format!("{name}.vlabels"),
-            mesh_io::seg::to_string(&s.vertex_labels).as_bytes(),
-        )?;
-        let vpal = preview::palette(
-            s.vertex_labels
-                .iter()
-                .copied()
-                .max()
-                .map_or(1, |m| m as usize + 1),
+        add(
+            "vlabels",
+            mesh_io::seg::to_string(&s.vertex_labels).into_bytes(),
         );
-        let vrgb: Vec<[u8; 3]> = s.vertex_labels.iter().map(|&l| vpal[l as usize]).collect();
-        let ply = mesh_io::ply::to_bytes(mesh, Some(&vrgb), Some(&face_rgb))?;
-        w(format!("{name}.ply"), &ply)?;
-        let u = match &s.u.payload {
-            Payload::Field(f) => f.clone(),
-            _ => {
-                return Err(Error::stage(
-                    &s.input.source,
-                    "outputs",
-                    "internal: u payload",
-                ))
-            }
+        add(
+            "ply",
+            mesh_io::ply::to_bytes_labelled(mesh, Some(&s.vertex_labels), &tri_labels, &pal)?,
+        );
+        let Payload::Field(u) = &s.u.payload else {
+            return Err(internal("internal: u payload".into()));
         };
-        let n = mesh.n_vertices();
-        let inter = |ch: &[Vec<f64>]| -> Vec<f64> {
-            (0..n).flat_map(|i| ch.iter().map(move |c| c[i])).collect()
+        let (fv, uv) = (interleave(&s.f), interleave(&u.channels()));
+        let to_i32 = |l: &[u32]| -> Result<Vec<i32>> {
+            l.iter()
+                .map(|&x| {
+                    i32::try_from(x).map_err(|_| internal(format!("label {x} exceeds Int32")))
+                })
+                .collect()
         };
-        let fv = inter(&s.f);
-        let uv = inter(&u.channels());
-        let vl: Vec<f64> = s.vertex_labels.iter().map(|&l| l as f64).collect();
-        let hv: Vec<f64> = match s.h.as_ref().map(|a| &a.payload) {
-            Some(Payload::Field(h)) => h.channel(0).to_vec(),
-            _ => Vec::new(),
+        let (tl, vl) = (to_i32(&tri_labels)?, to_i32(&s.vertex_labels)?);
+        use mesh_io::vtp::{VtpArray, VtpValues};
+        let f64s = |name, components, values| VtpArray {
+            name,
+            values: VtpValues::Float64 { components, values },
         };
-        let tl: Vec<f64> = tri_labels.iter().map(|&l| l as f64).collect();
         let mut pd = vec![
-            mesh_io::vtk::VtkArray {
-                name: "f",
-                components: s.f.len(),
-                values: &fv,
-            },
-            mesh_io::vtk::VtkArray {
-                name: "u_star",
-                components: u.d(),
-                values: &uv,
-            },
-            mesh_io::vtk::VtkArray {
-                name: "vertex_label",
-                components: 1,
-                values: &vl,
+            f64s("f", s.f.len(), &fv[..]),
+            f64s("u", u.d(), &uv[..]),
+            VtpArray {
+                name: "label",
+                values: VtpValues::Int32(&vl),
             },
         ];
-        if !hv.is_empty() {
-            pd.push(mesh_io::vtk::VtkArray {
-                name: "H",
-                components: 1,
-                values: &hv,
-            });
+        if let Some(Payload::Field(h)) = s.h.as_ref().map(|a| &a.payload) {
+            pd.push(f64s("H", 1, h.channel(0)));
         }
-        let vtk = mesh_io::vtk::to_string(
-            mesh,
-            &pd,
-            &[mesh_io::vtk::VtkArray {
-                name: "label",
-                components: 1,
-                values: &tl,
-            }],
-        );
-        w(format!("{name}.vtk"), vtk.as_bytes())?;
+        if let Some(sdf) = &s.sdf {
+            pd.push(f64s("sdf", 1, sdf));
+        }
+        let cd = [VtpArray {
+            name: "label",
+            values: VtpValues::Int32(&tl),
+        }];
+        add("vtp", mesh_io::vtp::to_bytes(mesh, &pd, &cd)?);
+        let mtl = format!("{name}.mtl");
+        let obj = mesh_io::obj::to_parts(mesh, &tri_labels, Some((&mtl, &pal)))?;
+        add("obj", obj.obj.into_bytes());
+        if let Some(m) = obj.mtl {
+            add("mtl", m.into_bytes());
+        }
     }
     if out.png {
         let size = 320;
+        let face_rgb: Vec<[u8; 3]> = tri_labels.iter().map(|&l| pal[l as usize]).collect();
         let img = preview::render(mesh, &face_rgb, size);
-        let png = preview::encode_png(&img, 2 * size, 2 * size)
-            .map_err(|e| Error::stage(&s.input.source, "outputs", e))?;
-        w(format!("{name}.png"), &png)?;
+        add(
+            "png",
+            preview::encode_png(&img, 2 * size, 2 * size).map_err(internal)?,
+        );
     }
     if out.json {
         let rec = serde_json::json!({
             "mesh": name,
-            "input_digest": s.input.digest,
+            "file": s.input.source,
+            "mesh_digest": s.input.digest,
             "vertices": mesh.n_vertices(),
             "faces": mesh.n_input_faces,
             "k": s.k,
@@ -250,9 +251,8 @@ pub fn write_outputs(
             "tool_version": env!("CARGO_PKG_VERSION"),
             "extra": extra,
         });
-        let text = serde_json::to_string_pretty(&rec)
-            .map_err(|e| Error::stage(&s.input.source, "outputs", e))?;
-        w(format!("{name}.json"), text.as_bytes())?;
+        let text = serde_json::to_string_pretty(&rec).map_err(|e| internal(e.to_string()))?;
+        add("json", text.into_bytes());
     }
-    Ok(())
+    Ok(mesh_io::write_all_atomic(&files)?)
 }

@@ -142,7 +142,7 @@ impl Stage {
             Stage::Sdf => 2,
             Stage::Solve => 1,
             Stage::Cluster => 1,
-            Stage::Labels => 2,
+            Stage::Labels => 3,
         }
     }
 
@@ -551,7 +551,15 @@ impl<'a> Run<'a> {
                     .ok_or_else(|| Error::stage(&m.source, "solve", "internal: no graph"))?;
                 solve(c, m, g, feature, h, p)?
             }
-            Stage::Cluster => cluster(c, m, self.art(Stage::Solve)?, k, p)?,
+            Stage::Cluster => {
+                // why u* may be too flat for K parts, for the error message
+                let why = self
+                    .artifact(Stage::Sdf)
+                    .and_then(|a| SdfMeta::of(a).ok())
+                    .filter(|s| s.missed_vertices == m.mesh.n_vertices())
+                    .map(|_| "the SDF is constant: every ray missed on this open surface");
+                cluster(c, m, self.art(Stage::Solve)?, k, p, why)?
+            }
             Stage::Labels => labels(
                 c,
                 m,
@@ -845,6 +853,7 @@ fn cluster(
     u: &Artifact,
     k: usize,
     p: &Params,
+    why_flat: Option<&str>,
 ) -> Result<(Artifact, bool)> {
     let method = p.method();
     let key = key(
@@ -868,7 +877,12 @@ fn cluster(
             }
             Method::Seeded => cluster::seeded(&ch, &p.seeds),
         }
-        .map_err(|e| Error::stage(&m.source, "cluster", e))?;
+        .map_err(|e| match (e, why_flat) {
+            (e @ cluster::Error::TooManyClusters { .. }, Some(why)) => {
+                Error::stage(&m.source, "cluster", format!("{e}: {why}"))
+            }
+            (e, _) => Error::stage(&m.source, "cluster", e),
+        })?;
         Ok((
             Payload::Labels(Labels {
                 domain: Domain::Vertex,

@@ -365,9 +365,11 @@ pub fn export(a: ExportArgs, log: &Log) -> Result<()> {
                 "normalized" => (Domain::Face, SdfValue::Normalized),
                 "vertex" => (Domain::Vertex, SdfValue::Raw),
                 "vertex-normalized" => (Domain::Vertex, SdfValue::Normalized),
-                other => return Err(Error::Param(format!(
+                other => {
+                    return Err(Error::Param(format!(
                     "--field must be raw, normalized, vertex or vertex-normalized, got '{other}'"
-                ))),
+                )))
+                }
             };
             let pick =
                 stages::sdf_field(&art, domain, value).map_err(|e| Error::file(&a.artifact, e))?;
