@@ -7,7 +7,9 @@
 
 use artifact::{Domain, Payload};
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
+};
 use pipeline::params::{Feature, Params};
 use pipeline::stages::{self, MeshInput, Run, SdfValue, Stage};
 use pipeline::Cache;
@@ -16,6 +18,11 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::PathBuf;
+
+/// A new 1-D float64 array.
+type F64Array1<'py> = Bound<'py, PyArray1<f64>>;
+/// A new 2-D float64 array.
+type F64Array2<'py> = Bound<'py, PyArray2<f64>>;
 
 /// What messages name a mesh given as arrays by.
 const SOURCE: &str = "<arrays>";
@@ -85,7 +92,11 @@ fn float_rows(
     let (n, d, data) = if let Ok(a) = obj.cast::<PyArray2<f64>>() {
         let r = a.readonly();
         let v = r.as_array();
-        (v.nrows(), v.ncols(), v.iter().copied().collect::<Vec<f64>>())
+        (
+            v.nrows(),
+            v.ncols(),
+            v.iter().copied().collect::<Vec<f64>>(),
+        )
     } else if let Ok(a) = obj.cast::<PyArray2<f32>>() {
         let r = a.readonly();
         let v = r.as_array();
@@ -133,7 +144,10 @@ fn index_rows(
         if let Ok(a) = obj.cast::<PyArray1<i64>>() {
             (1, a.readonly().as_array().iter().copied().collect())
         } else if let Ok(a) = obj.cast::<PyArray1<i32>>() {
-            (1, a.readonly().as_array().iter().map(|&x| x as i64).collect())
+            (
+                1,
+                a.readonly().as_array().iter().map(|&x| x as i64).collect(),
+            )
         } else {
             return Err(bad());
         }
@@ -194,7 +208,9 @@ fn to_json(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<serde_json::Value> {
     if obj.is_instance_of::<PyBool>() {
         return Ok(Value::Bool(obj.extract()?));
     }
-    if obj.is_instance_of::<PyInt>() || obj.hasattr("__index__")? && !obj.is_instance_of::<PyFloat>() {
+    if obj.is_instance_of::<PyInt>()
+        || obj.hasattr("__index__")? && !obj.is_instance_of::<PyFloat>()
+    {
         if let Ok(i) = obj.extract::<i64>() {
             return Ok(Value::from(i));
         }
@@ -202,7 +218,9 @@ fn to_json(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<serde_json::Value> {
             return Ok(Value::from(u));
         }
     }
-    if obj.is_instance_of::<PyFloat>() || obj.hasattr("__float__")? && !obj.is_instance_of::<PyString>() {
+    if obj.is_instance_of::<PyFloat>()
+        || obj.hasattr("__float__")? && !obj.is_instance_of::<PyString>()
+    {
         if let Ok(x) = obj.extract::<f64>() {
             return serde_json::Number::from_f64(x)
                 .map(Value::Number)
@@ -223,7 +241,10 @@ fn to_json(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<serde_json::Value> {
         }
         return Ok(Value::Object(m));
     }
-    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() || obj.cast::<PyUntypedArray>().is_ok() {
+    if obj.is_instance_of::<PyList>()
+        || obj.is_instance_of::<PyTuple>()
+        || obj.cast::<PyUntypedArray>().is_ok()
+    {
         let mut out = Vec::new();
         for x in obj.try_iter()? {
             out.push(to_json(&x?, name)?);
@@ -247,7 +268,8 @@ fn params_from(kw: Option<&Bound<'_, PyDict>>) -> PyResult<(Params, Vec<String>)
         .as_object()
         .map(|m| m.keys().cloned().collect())
         .unwrap_or_default();
-    let p: Params = serde_json::from_value(v).map_err(|e| value_error(format!("parameters: {e}")))?;
+    let p: Params =
+        serde_json::from_value(v).map_err(|e| value_error(format!("parameters: {e}")))?;
     p.validate().map_err(value_error)?;
     Ok((p, names))
 }
@@ -277,7 +299,10 @@ fn channels_to_array<'py>(py: Python<'py>, n: usize, ch: &[Vec<f64>]) -> Bound<'
 }
 
 fn labels_to_array<'py>(py: Python<'py>, l: &[u32]) -> Bound<'py, PyArray1<i64>> {
-    l.iter().map(|&x| x as i64).collect::<Vec<i64>>().into_pyarray(py)
+    l.iter()
+        .map(|&x| x as i64)
+        .collect::<Vec<i64>>()
+        .into_pyarray(py)
 }
 
 /// A JSON value as the Python object `json.loads` would give.
@@ -327,17 +352,26 @@ fn py_segment<'py>(
     let (mut p, _) = params_from(params)?;
     if let Some(k) = k {
         if k < 1 {
-            return Err(value_error(format!("-k must be between 1 and 1000, got {k}")));
+            return Err(value_error(format!(
+                "-k must be between 1 and 1000, got {k}"
+            )));
         }
         p.k = Some(k as usize);
         p.validate().map_err(value_error)?;
     }
     let cache = cache_from(cache)?;
     let n = input.mesh.n_vertices();
-    let s = compute(py, || pipeline::segment::segment(input, &p, None, None, &cache, None))?;
+    let s = compute(py, || {
+        pipeline::segment::segment(input, &p, None, None, &cache, None)
+    })?;
     let u = match &s.u.payload {
         Payload::Field(fl) => fl.channels(),
-        other => return Err(value_error(format!("internal: u* is a {} artifact", other.kind()))),
+        other => {
+            return Err(value_error(format!(
+                "internal: u* is a {} artifact",
+                other.kind()
+            )))
+        }
     };
     let out = PyDict::new(py);
     out.set_item("face_labels", labels_to_array(py, &s.face_labels))?;
@@ -401,14 +435,16 @@ fn py_curvature<'py>(
     let (pl, _) = run_stage(py, &input, &Params::default(), Stage::Curvature, &cache)?;
     match pl {
         Payload::Field(h) => Ok(h.channel(0).to_vec().into_pyarray(py)),
-        other => Err(value_error(format!("internal: curvature is a {} artifact", other.kind()))),
+        other => Err(value_error(format!(
+            "internal: curvature is a {} artifact",
+            other.kind()
+        ))),
     }
 }
 
 /// Smallest non-trivial eigenpairs of the affinity Laplacian: (values, vectors, warnings).
 #[pyfunction]
 #[pyo3(signature = (v, f, k=15, affinity_sigma=0.5, cache=None))]
-#[allow(clippy::type_complexity)]
 #[pyo3(name = "spectra")]
 fn py_spectra<'py>(
     py: Python<'py>,
@@ -417,10 +453,12 @@ fn py_spectra<'py>(
     k: i64,
     affinity_sigma: f64,
     cache: Option<PathBuf>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>, Vec<String>)> {
+) -> PyResult<(F64Array1<'py>, F64Array2<'py>, Vec<String>)> {
     let input = mesh_from(v, f)?;
     if !(1..=200).contains(&k) {
-        return Err(value_error(format!("--eigs must be between 1 and 200, got {k}")));
+        return Err(value_error(format!(
+            "--eigs must be between 1 and 200, got {k}"
+        )));
     }
     let p = Params {
         eigs: k as usize,
@@ -436,14 +474,16 @@ fn py_spectra<'py>(
             channels_to_array(py, input.mesh.n_vertices(), &e.vectors),
             w,
         )),
-        other => Err(value_error(format!("internal: spectra is a {} artifact", other.kind()))),
+        other => Err(value_error(format!(
+            "internal: spectra is a {} artifact",
+            other.kind()
+        ))),
     }
 }
 
 /// Shape diameter function: (per_vertex, per_face, warnings).
 #[pyfunction]
 #[pyo3(signature = (v, f, rays=30, cone=120.0, normalized=true, cache=None))]
-#[allow(clippy::type_complexity)]
 #[pyo3(name = "sdf")]
 fn py_sdf<'py>(
     py: Python<'py>,
@@ -453,10 +493,12 @@ fn py_sdf<'py>(
     cone: f64,
     normalized: bool,
     cache: Option<PathBuf>,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>, Vec<String>)> {
+) -> PyResult<(F64Array1<'py>, F64Array1<'py>, Vec<String>)> {
     let input = mesh_from(v, f)?;
     if !(1..=10_000).contains(&rays) {
-        return Err(value_error(format!("--rays must be between 1 and 10000, got {rays}")));
+        return Err(value_error(format!(
+            "--rays must be between 1 and 10000, got {rays}"
+        )));
     }
     let p = Params {
         feature: Feature::Sdf,
@@ -467,7 +509,11 @@ fn py_sdf<'py>(
     p.validate().map_err(value_error)?;
     let cache = cache_from(cache)?;
     let (pl, w) = run_stage(py, &input, &p, Stage::Sdf, &cache)?;
-    let value = if normalized { SdfValue::Normalized } else { SdfValue::Raw };
+    let value = if normalized {
+        SdfValue::Normalized
+    } else {
+        SdfValue::Raw
+    };
     let Payload::Fields(fs) = pl else {
         return Err(value_error("internal: sdf is not a fields artifact"));
     };
@@ -479,7 +525,11 @@ fn py_sdf<'py>(
         fs.iter()
             .find(|f| f.domain == domain && f.names.first().map(String::as_str) == Some(want))
             .map(|f| f.channel(0).to_vec())
-            .ok_or_else(|| value_error(format!("internal: sdf artifact has no {domain:?} {want} field")))
+            .ok_or_else(|| {
+                value_error(format!(
+                    "internal: sdf artifact has no {domain:?} {want} field"
+                ))
+            })
     };
     let (pv, pf) = (pick(Domain::Vertex)?, pick(Domain::Face)?);
     Ok((pv.into_pyarray(py), pf.into_pyarray(py), w))
@@ -512,12 +562,19 @@ fn py_solve<'py>(
             ));
         }
     }
-    let names: Vec<&str> = names.iter().map(String::as_str).filter(|n| *n != "feature").collect();
+    let names: Vec<&str> = names
+        .iter()
+        .map(String::as_str)
+        .filter(|n| *n != "feature")
+        .collect();
     stages::check_applicable(&names, &[Stage::Solve], &p, keyword).map_err(value_error)?;
-    let channels: Vec<Vec<f64>> = (0..d).map(|c| (0..rows).map(|i| data[i * d + c]).collect()).collect();
+    let channels: Vec<Vec<f64>> = (0..d)
+        .map(|c| (0..rows).map(|i| data[i * d + c]).collect())
+        .collect();
     let sol = compute(py, || {
         let graph = mesh_io::VertexGraph::new(&input.mesh);
-        let bf = (p.beta > 0.0).then(|| stages::beta_factor(&::curvature::mean_curvature(&input.mesh)));
+        let bf =
+            (p.beta > 0.0).then(|| stages::beta_factor(&::curvature::mean_curvature(&input.mesh)));
         smcmr_solve::solve(&graph, &channels, &p.solve_params(), bf.as_deref())
             .map_err(|e| pipeline::Error::stage(SOURCE, "solve", e))
     })?;
@@ -544,11 +601,15 @@ fn py_cluster<'py>(
     seeds: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArray1<i64>>> {
     let (n, d, data) = float_rows(u, "u", "an (n, d) or (n,)", None)?;
-    let channels: Vec<Vec<f64>> = (0..d).map(|c| (0..n).map(|i| data[i * d + c]).collect()).collect();
+    let channels: Vec<Vec<f64>> = (0..d)
+        .map(|c| (0..n).map(|i| data[i * d + c]).collect())
+        .collect();
     let need_k = || -> PyResult<usize> {
         match k {
             Some(k) if (1..=1000).contains(&k) => Ok(k as usize),
-            Some(k) => Err(value_error(format!("k must be between 1 and 1000, got {k}"))),
+            Some(k) => Err(value_error(format!(
+                "k must be between 1 and 1000, got {k}"
+            ))),
             None => Err(value_error(format!("k is needed by method {method:?}"))),
         }
     };
@@ -561,9 +622,13 @@ fn py_cluster<'py>(
                 )));
             }
             if seeds.is_some() {
-                return Err(value_error("seeds has no effect here: it is read by method \"seeded\" only"));
+                return Err(value_error(
+                    "seeds has no effect here: it is read by method \"seeded\" only",
+                ));
             }
-            compute(py, || ::cluster::kmeans(&channels, k, restarts as usize, seed))?
+            compute(py, || {
+                ::cluster::kmeans(&channels, k, restarts as usize, seed)
+            })?
         }
         "dp" => {
             let k = need_k()?;
@@ -576,7 +641,9 @@ fn py_cluster<'py>(
         }
         "seeded" => {
             let Some(s) = seeds else {
-                return Err(value_error("method \"seeded\" needs seeds=[v1, v2, ...] (one vertex per part)"));
+                return Err(value_error(
+                    "method \"seeded\" needs seeds=[v1, v2, ...] (one vertex per part)",
+                ));
             };
             let seeds = seed_list(s, n)?;
             if let Some(k) = k {
@@ -604,7 +671,10 @@ fn seed_list(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<usize>> {
     for (i, x) in obj.try_iter()?.enumerate() {
         let x = x?;
         let v: i64 = x.extract().map_err(|_| {
-            value_error(format!("seeds[{i}] must be an integer vertex index, got {}", describe(&x)))
+            value_error(format!(
+                "seeds[{i}] must be an integer vertex index, got {}",
+                describe(&x)
+            ))
         })?;
         if v < 0 || v as usize >= n {
             return Err(value_error(format!(
@@ -622,7 +692,7 @@ fn seed_list(obj: &Bound<'_, PyAny>, n: usize) -> PyResult<Vec<usize>> {
 fn py_read_mesh<'py>(
     py: Python<'py>,
     path: PathBuf,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<i64>>)> {
+) -> PyResult<(F64Array2<'py>, Bound<'py, PyArray2<i64>>)> {
     let m = compute(py, || mesh_io::read(&path))?;
     let n = m.n_vertices();
     let v = Array2::from_shape_vec((n, 3), m.vertices.iter().flatten().copied().collect())
@@ -649,7 +719,13 @@ fn py_evaluate<'py>(
     let seg = index_rows(labels, "labels", "an (m,)", 1, None)?;
     let mut humans = Vec::new();
     for (i, h) in human_labels.try_iter()?.enumerate() {
-        humans.push(index_rows(&h?, &format!("human_labels[{i}]"), "an (m,)", 1, None)?);
+        humans.push(index_rows(
+            &h?,
+            &format!("human_labels[{i}]"),
+            "an (m,)",
+            1,
+            None,
+        )?);
     }
     let s = compute(py, || ::evaluate::evaluate(&input.mesh, &seg, &humans))?;
     let out = PyDict::new(py);
