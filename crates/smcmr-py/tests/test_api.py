@@ -3,6 +3,7 @@ procedural meshes; shapes, dtypes, value ranges; the GIL is released."""
 
 import math
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -137,13 +138,23 @@ def test_sphere_from_arrays():
 
 def test_the_gil_is_released_during_segment(bench):
     V, F = bench
-    done = {}
-    t = threading.Thread(target=lambda: done.setdefault("seg", smcmr.segment(V, F, k=4, eigs=30, d=12)))
-    ticks = 0
+    span = {}
+
+    def work():
+        span["start"] = time.perf_counter()
+        span["seg"] = smcmr.segment(V, F, k=4, eigs=30, d=12)
+        span["end"] = time.perf_counter()
+
+    t = threading.Thread(target=work)
+    stamps = []
     t.start()
     while t.is_alive():
-        ticks += 1
+        stamps.append(time.perf_counter())
     t.join()
-    assert "seg" in done
-    # with the GIL held for the whole call this loop could not run meanwhile
-    assert ticks > 10_000, ticks
+    assert "seg" in span
+    # the middle half of the call is spent in Rust; with the GIL held there, this thread
+    # could not run a single bytecode meanwhile
+    a, b = span["start"], span["end"]
+    lo, hi = a + (b - a) / 4, b - (b - a) / 4
+    inside = sum(lo <= s <= hi for s in stamps)
+    assert inside > 100, (inside, b - a)
