@@ -299,6 +299,16 @@ pub fn check_applicable(
     Ok(())
 }
 
+/// For a whole segmentation (target `labels`, nothing given): validates `p` and refuses any
+/// parameter in `set` (given as flags) that the graph would not read under `p`.
+///
+/// # Errors
+/// As [`Params::validate`] and [`check_applicable`] (flags spelled as on the command line).
+pub fn check_segmentation_flags(p: &Params, set: &[&str]) -> Result<()> {
+    p.validate()?;
+    check_applicable(set, &needed(Stage::Labels, p, &[]), p, flag)
+}
+
 fn show<T: serde::Serialize>(v: &T) -> String {
     match serde_json::to_value(v) {
         Ok(serde_json::Value::String(s)) => s,

@@ -1,4 +1,4 @@
-"""A trimesh round trip, and the README snippet run exactly as written."""
+"""A trimesh round trip, and the main README's Python snippet run exactly as written."""
 
 import os
 import re
@@ -12,7 +12,8 @@ from conftest import MESH_IDS
 
 trimesh = pytest.importorskip("trimesh", reason="trimesh is not installed (pip install trimesh)")
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[3]
+README = ROOT / "README.md"
 
 
 def test_trimesh_round_trip(psb, k_mode, tmp_path):
@@ -45,6 +46,9 @@ def snippet() -> str:
 
 def test_readme_snippet_runs(tmp_path, monkeypatch):
     code = snippet()
+    # the snippet reads fixtures/snowman.off relative to the repository root
+    (tmp_path / "fixtures").mkdir()
+    (tmp_path / "fixtures" / "snowman.off").write_bytes((ROOT / "fixtures" / "snowman.off").read_bytes())
     monkeypatch.chdir(tmp_path)
     ns: dict = {"__name__": "__readme__"}
     exec(compile(code, str(README), "exec"), ns)

@@ -400,6 +400,27 @@ impl ClusterFlags {
     }
 }
 
+impl AffinityArgs {
+    /// Lays the given flags over `p`; pushes their parameter names onto `set`.
+    pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
+        lay!(p, set, self; affinity_sigma;);
+    }
+}
+
+impl SpectraArgs {
+    /// Lays the given flags over `p`; pushes their parameter names onto `set`.
+    pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
+        lay!(p, set, self; affinity_sigma, eigs;);
+    }
+}
+
+impl SdfArgs {
+    /// Lays the given flags over `p`; pushes their parameter names onto `set`.
+    pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
+        lay!(p, set, self; rays, cone, ray_backend;);
+    }
+}
+
 impl ParamFlags {
     /// [`Params::default`] with the given flags laid over it, and the names of the
     /// parameters that were given.

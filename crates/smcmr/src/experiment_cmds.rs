@@ -4,7 +4,7 @@
 use crate::args::{CleanArgs, EvaluateArgs, ManifestArg, PsbArgs, RunArgs};
 use crate::cli::Log;
 use pipeline::manifest::{self, Freshness};
-use pipeline::stages::{self, Stage};
+use pipeline::stages;
 use pipeline::{psb, Cache, Error, Result};
 use std::path::{Path, PathBuf};
 
@@ -58,13 +58,7 @@ pub fn evaluate(a: EvaluateArgs) -> Result<()> {
 /// `smcmr psb`: the benchmark as a manifest, K = k_mode per mesh unless `-k` is given.
 pub fn psb(a: PsbArgs, log: &Log) -> Result<()> {
     let (p, set) = a.params.apply();
-    p.validate()?;
-    stages::check_applicable(
-        &set,
-        &stages::needed(Stage::Labels, &p, &[]),
-        &p,
-        pipeline::params::flag,
-    )?;
+    stages::check_segmentation_flags(&p, &set)?;
     let dir = match &a.psb {
         Some(d) => psb::locate(Some(&d.display().to_string()), Path::new("."))?,
         None => psb::locate(None, Path::new("."))?,

@@ -87,12 +87,8 @@ pub fn curvature(a: StageIo, log: &Log) -> Result<()> {
 
 /// `smcmr affinity`.
 pub fn affinity(a: AffinityArgs, log: &Log) -> Result<()> {
-    let mut p = Params::default();
-    let mut set = vec![];
-    if let Some(s) = a.affinity_sigma {
-        p.affinity_sigma = s;
-        set.push("affinity_sigma");
-    }
+    let (mut p, mut set) = (Params::default(), vec![]);
+    a.apply(&mut p, &mut set);
     let req = StageRequest {
         target: Stage::Affinity,
         given: given(&[(Stage::Curvature, &a.curvature)]),
@@ -103,16 +99,8 @@ pub fn affinity(a: AffinityArgs, log: &Log) -> Result<()> {
 
 /// `smcmr spectra`.
 pub fn spectra(a: SpectraArgs, log: &Log) -> Result<()> {
-    let mut p = Params::default();
-    let mut set = vec![];
-    if let Some(s) = a.affinity_sigma {
-        p.affinity_sigma = s;
-        set.push("affinity_sigma");
-    }
-    if let Some(k) = a.eigs {
-        p.eigs = k;
-        set.push("eigs");
-    }
+    let (mut p, mut set) = (Params::default(), vec![]);
+    a.apply(&mut p, &mut set);
     let req = StageRequest {
         target: Stage::Spectra,
         given: given(&[
@@ -131,18 +119,7 @@ pub fn sdf(a: SdfArgs, log: &Log) -> Result<()> {
         ..Params::default()
     };
     let mut set = vec![];
-    if let Some(r) = a.rays {
-        p.rays = r;
-        set.push("rays");
-    }
-    if let Some(c) = a.cone {
-        p.cone = c;
-        set.push("cone");
-    }
-    if let Some(b) = a.ray_backend {
-        p.ray_backend = b;
-        set.push("ray_backend");
-    }
+    a.apply(&mut p, &mut set);
     let req = StageRequest {
         target: Stage::Sdf,
         given: vec![],
@@ -207,14 +184,7 @@ pub fn cluster(a: ClusterArgs, log: &Log) -> Result<()> {
 /// `smcmr segment`.
 pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
     let (p, set) = a.params.apply();
-    p.validate()?;
-    // every given flag must be read by the whole graph under these parameters
-    stages::check_applicable(
-        &set,
-        &stages::needed(Stage::Labels, &p, &[]),
-        &p,
-        pipeline::params::flag,
-    )?;
+    stages::check_segmentation_flags(&p, &set)?;
     let cache = Cache::new(a.cache.as_deref())?;
     let outputs = if a.seg_only {
         Outputs {
