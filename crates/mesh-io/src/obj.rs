@@ -7,15 +7,64 @@
 use crate::error::MeshError;
 use crate::Mesh;
 
+/// Checks the indices of `f`/`l`/`p` lines before tobj sees them: tobj resolves them with
+/// unchecked arithmetic and panics (overflow) on `0`, on a relative index before the
+/// first element (`f 1/-3` after one `vt`) or on a huge one. An index is an error when it
+/// is 0, when `count + i < 0` for a relative `i` (count = such elements so far), or when
+/// it exceeds the file's size in bytes (no file that size has that many elements).
+///
+/// # Errors
+/// [`MeshError::Parse`] with the line.
+fn check_indices(file: &str, bytes: &[u8]) -> Result<(), MeshError> {
+    let mut seen = [0i64; 3]; // v, vt, vn
+    let bound = bytes.len() as i64;
+    for (l, raw) in bytes.split(|&b| b == b'\n').enumerate() {
+        let Ok(line) = std::str::from_utf8(raw) else {
+            continue; // tobj rejects it
+        };
+        let mut toks = line.split_whitespace();
+        match toks.next() {
+            Some("v") => seen[0] += 1,
+            Some("vt") => seen[1] += 1,
+            Some("vn") => seen[2] += 1,
+            Some("f" | "l" | "p") => {
+                for tok in toks {
+                    for (j, part) in tok.split('/').take(3).enumerate() {
+                        let Ok(i) = part.parse::<i64>() else {
+                            continue; // empty (v//vn) or not a number: tobj decides
+                        };
+                        let what = ["vertex", "texture coordinate", "normal"][j];
+                        if i == 0 || i > bound || (i < 0 && seen[j] + i < 0) {
+                            return Err(MeshError::parse(
+                                file,
+                                crate::error::Location::Line(l + 1),
+                                format!(
+                                    "{what} index {i} is out of range ({} defined so far; \
+                                     OBJ indices start at 1, negative ones count back)",
+                                    seen[j]
+                                ),
+                            ));
+                        }
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 /// Parses OBJ `bytes`; `file` names the source in errors.
 ///
 /// # Errors
-/// [`MeshError::Invalid`] for anything tobj rejects (tobj reports no line numbers), for
-/// non-finite coordinates and out-of-range indices.
+/// [`MeshError::Parse`] with the line for an index of 0, before the first element or
+/// beyond any possible count; [`MeshError::Invalid`] for anything tobj rejects (tobj
+/// reports no line numbers), for non-finite coordinates and out-of-range indices.
 pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
     if bytes.is_empty() {
         return Err(MeshError::invalid(file, "file is empty"));
     }
+    check_indices(file, bytes)?;
     let opts = tobj::LoadOptions {
         triangulate: false,
         single_index: false,
