@@ -258,7 +258,9 @@ impl Artifact {
     ///
     /// # Errors
     /// [`ArtifactError::Corrupt`] for a wrong magic, another format version, a truncated or
-    /// altered header or payload (digest mismatch), or a kind that disagrees with the payload.
+    /// altered header or payload (digest mismatch), a payload with bytes after its end or
+    /// not in canonical encoding (each would re-serialise to other bytes than its header
+    /// describes), or a kind that disagrees with the payload.
     pub fn from_bytes(name: &str, bytes: &[u8]) -> Result<Self, ArtifactError> {
         let bad = |w: &str| ArtifactError::Corrupt(name.to_string(), w.to_string());
         if bytes.len() < 16 || &bytes[..8] != MAGIC {
@@ -287,8 +289,22 @@ impl Artifact {
         if digest_bytes(payload) != header.digest {
             return Err(bad("payload digest mismatch (file altered or damaged)"));
         }
-        let payload: Payload =
-            postcard::from_bytes(payload).map_err(|e| bad(&format!("undecodable payload: {e}")))?;
+        let (decoded, rest): (Payload, &[u8]) = postcard::take_from_bytes(payload)
+            .map_err(|e| bad(&format!("undecodable payload: {e}")))?;
+        if !rest.is_empty() {
+            return Err(bad(&format!(
+                "payload has {} bytes after its end",
+                rest.len()
+            )));
+        }
+        // Only the canonical encoding is accepted (postcard also decodes over-long
+        // varints), so that `to_bytes` writes back exactly the bytes the header describes.
+        let canonical =
+            postcard::to_stdvec(&decoded).map_err(|e| bad(&format!("undecodable payload: {e}")))?;
+        if canonical.len() != payload.len() {
+            return Err(bad("payload is not in canonical encoding"));
+        }
+        let payload = decoded;
         if payload.kind() != header.kind {
             return Err(bad("header kind disagrees with payload"));
         }
