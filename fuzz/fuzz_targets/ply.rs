@@ -1,0 +1,8 @@
+//! Fuzzes `mesh_io::ply::parse` (bytes in, `Mesh` or one-line error out).
+#![no_main]
+
+use libfuzzer_sys::fuzz_target;
+
+include!("mesh_reader.rs");
+
+fuzz_target!(|data: &[u8]| check(mesh_io::ply::parse, data));
