@@ -384,6 +384,7 @@ fn stages_chain_through_artifacts_and_export() {
         "another mesh",
     );
     // the SDF stage and its export
+    // per vertex by default (what segment uses), per face with --faces
     assert!(run(&["sdf", ms, "--rays", "10", "-o", &p("S.art")])
         .status
         .success());
@@ -392,8 +393,29 @@ fn stages_chain_through_artifacts_and_export() {
         .success());
     assert_eq!(
         std::fs::read_to_string(p("s.csv")).unwrap().lines().count(),
-        m.n_triangles() + 1
+        m.n_vertices() + 1
     );
+    assert!(
+        run(&["sdf", ms, "--faces", "--rays", "10", "-o", &p("SF.art")])
+            .status
+            .success()
+    );
+    assert!(run(&[
+        "export",
+        &p("SF.art"),
+        "--field",
+        "normalized",
+        "-o",
+        &p("sf.csv")
+    ])
+    .status
+    .success());
+    let sf = std::fs::read_to_string(p("sf.csv")).unwrap();
+    assert_eq!(sf.lines().count(), m.n_triangles() + 1);
+    assert!(sf
+        .lines()
+        .skip(1)
+        .all(|l| (0.0..=1.0).contains(&l.parse::<f64>().unwrap())));
     let o = run(&[
         "evaluate",
         &p("m.seg"),
@@ -568,7 +590,8 @@ fn ray_backend_embree_works_or_says_how_to_get_it() {
     let field = |a: &str| {
         let art = artifact::Artifact::read(Path::new(&p(a))).unwrap();
         match art.payload {
-            artifact::Payload::Fields(f) => f[2].channel(0).to_vec(),
+            // the raw per-vertex SDF
+            artifact::Payload::Fields(f) => f[0].channel(0).to_vec(),
             _ => panic!("{a}: not a fields artifact"),
         }
     };

@@ -173,18 +173,15 @@ fn killed_and_resumed_run_matches_an_uninterrupted_one() {
             artifact::Artifact::read(p).unwrap_or_else(|e| panic!("{e}"));
         }
     }
-    // no temporary is left, except one a SIGKILL cut off between create and rename (no
-    // process can clean that up itself; it is not an artifact and is never read)
+    // no temporary is left: the resumed run removes those the killed runs (their
+    // processes gone) left between creating and renaming a file
     for dir in [&d, &r] {
         for sub in ["out", "cache"] {
-            for (p, pid) in temporaries(&dir.join(sub)) {
-                assert!(
-                    pid == Some(k1) || pid == Some(k2),
-                    "temporary left by a finished run: {}",
-                    p.display()
-                );
-                eprintln!("note: the kill left {}", p.display());
-            }
+            let left = temporaries(&dir.join(sub));
+            assert!(
+                left.is_empty(),
+                "temporaries left: {left:?} (killed: {k1}, {k2})"
+            );
         }
     }
     let _ = std::fs::remove_dir_all(&d);

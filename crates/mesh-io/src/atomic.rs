@@ -367,3 +367,61 @@ mod tests {
         assert_eq!(listing(&d), vec!["a", "b", "c"]);
     }
 }
+
+/// Removes the temporaries `.NAME.tmpPID-N` in `dir` left by processes that are gone
+/// (killed between creating and renaming a file): a temporary is stale when no process
+/// `PID` runs (checked through `/proc/PID`; where `/proc` does not exist nothing is
+/// removed). Returns how many were removed. Errors reading `dir` count as nothing found.
+pub fn remove_stale_temporaries(dir: &Path) -> usize {
+    if !Path::new("/proc/self").exists() {
+        return 0;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let Some(pid) = stale_pid(name) else { continue };
+        if !Path::new(&format!("/proc/{pid}")).exists() && std::fs::remove_file(e.path()).is_ok() {
+            removed += 1;
+        }
+    }
+    removed
+}
+
+/// The PID in a temporary's name `.NAME.tmpPID-N`, if `name` is one.
+fn stale_pid(name: &str) -> Option<u32> {
+    if !name.starts_with('.') {
+        return None;
+    }
+    let (_, tail) = name.rsplit_once(".tmp")?;
+    let (pid, k) = tail.split_once('-')?;
+    k.parse::<u64>().ok()?;
+    pid.parse().ok()
+}
+
+#[cfg(test)]
+mod stale_tests {
+    use super::*;
+
+    #[test]
+    fn only_temporaries_of_dead_processes_are_removed() {
+        let dir = std::env::temp_dir().join(format!("smcmr-stale-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        // a PID above the kernel's maximum (4194304) never runs
+        let dead = dir.join(".a.seg.tmp4294967-3");
+        let alive = dir.join(format!(".b.seg.tmp{}-0", std::process::id()));
+        let other = dir.join(".c.tmpnotapid-1");
+        let plain = dir.join("d.seg");
+        for p in [&dead, &alive, &other, &plain] {
+            std::fs::write(p, b"x").unwrap();
+        }
+        assert_eq!(remove_stale_temporaries(&dir), 1);
+        assert!(!dead.exists());
+        assert!(alive.exists() && other.exists() && plain.exists());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

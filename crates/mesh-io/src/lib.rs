@@ -23,7 +23,10 @@ pub mod topology;
 pub mod vec3;
 pub mod vtp;
 
-pub use atomic::{write_all_atomic, write_all_atomic_with, write_atomic, write_atomic_with};
+pub use atomic::{
+    remove_stale_temporaries, write_all_atomic, write_all_atomic_with, write_atomic,
+    write_atomic_with,
+};
 pub use error::MeshError;
 pub use geometry::{face_areas, face_normals, vertex_areas, vertex_normals};
 pub use topology::{vertex_components, VertexGraph};

@@ -134,6 +134,8 @@ impl Cache {
         if let Some(d) = dir {
             std::fs::create_dir_all(d)
                 .map_err(|e| Error::file(d, format!("cannot create cache directory: {e}")))?;
+            // temporaries of writers killed mid-write (their process is gone)
+            mesh_io::remove_stale_temporaries(d);
         }
         Ok(Cache {
             dir: dir.map(Path::to_path_buf),

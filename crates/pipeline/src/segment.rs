@@ -153,6 +153,7 @@ pub fn write_outputs(
     extra: serde_json::Value,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
+    mesh_io::remove_stale_temporaries(dir);
     let name = &s.input.name;
     let mesh = &s.input.mesh;
     let internal = |e: String| Error::stage(&s.input.source, "outputs", e);

@@ -5,6 +5,7 @@
 //! mesh ─► curvature ─► affinity ─► spectra ─┐
 //! mesh ─► sdf ──────────────────────────────┴─► solve ─► cluster ─► labels
 //!          (curvature also feeds solve when beta > 0)
+//! mesh ─► sdf_faces   (per-face SDF: only when asked for; segment never needs it)
 //! ```
 //! [`Stage::upstream`] is the graph, [`Stage::reads`] the parameters of each stage, and
 //! [`Run`] resolves a request: it computes a target stage and whatever it needs upstream
@@ -97,8 +98,10 @@ pub enum Stage {
     Affinity,
     /// Its smallest non-trivial eigenpairs.
     Spectra,
-    /// The shape diameter function.
+    /// The shape diameter function per vertex (the SDF mode's f).
     Sdf,
+    /// The shape diameter function per face (for `smcmr sdf --faces` and exports only).
+    SdfFaces,
     /// Step 1: u*.
     Solve,
     /// Step 2: per-vertex clusters.
@@ -109,11 +112,12 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in an order where each comes after its upstream stages.
-    pub const ALL: [Stage; 7] = [
+    pub const ALL: [Stage; 8] = [
         Stage::Curvature,
         Stage::Affinity,
         Stage::Spectra,
         Stage::Sdf,
+        Stage::SdfFaces,
         Stage::Solve,
         Stage::Cluster,
         Stage::Labels,
@@ -126,6 +130,7 @@ impl Stage {
             Stage::Affinity => "affinity",
             Stage::Spectra => "spectra",
             Stage::Sdf => "sdf",
+            Stage::SdfFaces => "sdf_faces",
             Stage::Solve => "solve",
             Stage::Cluster => "cluster",
             Stage::Labels => "labels",
@@ -139,7 +144,9 @@ impl Stage {
             Stage::Curvature => 1,
             Stage::Affinity => 3,
             Stage::Spectra => 1,
-            Stage::Sdf => 2,
+            // 3: per-vertex fields only (v2 also cast the per-face rays; now sdf_faces)
+            Stage::Sdf => 3,
+            Stage::SdfFaces => 1,
             Stage::Solve => 1,
             Stage::Cluster => 1,
             Stage::Labels => 3,
@@ -157,7 +164,7 @@ impl Stage {
     /// The stages whose artifacts this stage reads, under parameters `p`.
     pub fn upstream(self, p: &Params) -> Vec<Stage> {
         match self {
-            Stage::Curvature | Stage::Sdf => vec![],
+            Stage::Curvature | Stage::Sdf | Stage::SdfFaces => vec![],
             Stage::Affinity => vec![Stage::Curvature],
             Stage::Spectra => vec![Stage::Affinity],
             Stage::Solve => {
@@ -179,7 +186,7 @@ impl Stage {
             Stage::Curvature => vec![],
             Stage::Affinity => vec!["affinity_sigma"],
             Stage::Spectra => vec!["eigs"],
-            Stage::Sdf => vec!["rays", "cone", "ray_backend"],
+            Stage::Sdf | Stage::SdfFaces => vec!["rays", "cone", "ray_backend"],
             Stage::Solve => {
                 let mut v = vec![
                     "feature",
@@ -444,7 +451,12 @@ impl<'a> Run<'a> {
         }
         let reads_mesh = matches!(
             stage,
-            Stage::Curvature | Stage::Affinity | Stage::Sdf | Stage::Solve | Stage::Labels
+            Stage::Curvature
+                | Stage::Affinity
+                | Stage::Sdf
+                | Stage::SdfFaces
+                | Stage::Solve
+                | Stage::Labels
         );
         if reads_mesh && !art.header.inputs.contains(&self.mesh.digest) {
             return Err(bad(format!(
@@ -547,7 +559,8 @@ impl<'a> Run<'a> {
             Stage::Curvature => curvature(c, m)?,
             Stage::Affinity => affinity(c, m, self.art(Stage::Curvature)?, p.affinity_sigma)?,
             Stage::Spectra => spectra(c, m, self.art(Stage::Affinity)?, p.eigs)?,
-            Stage::Sdf => sdf(c, m, p.rays, p.cone, p.ray_backend)?,
+            Stage::Sdf => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Vertex)?,
+            Stage::SdfFaces => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Face)?,
             Stage::Solve => {
                 let feature = self.art(Stage::of_feature(p.feature))?;
                 let h = if p.beta > 0.0 {
@@ -671,20 +684,26 @@ fn spectra(cache: &Cache, m: &MeshInput, l: &Artifact, k: usize) -> Result<(Arti
     })
 }
 
-/// Stage `sdf`: shape diameter function, four fields: per-vertex raw (mesh units) and
-/// normalised, per-face raw and normalised (select with [`sdf_field`]).
+/// Stages `sdf` (`domain` = vertex) and `sdf_faces` (face): the shape diameter function
+/// at each vertex or face, two fields: raw (mesh units) and normalised (select with
+/// [`sdf_field`]); the metadata counts the elements no ray hit.
 fn sdf(
     cache: &Cache,
     m: &MeshInput,
     rays: usize,
     cone: f64,
     backend: RayBackend,
+    domain: Domain,
 ) -> Result<(Artifact, bool)> {
     if !backend.available() {
         return Err(Error::Param(crate::params::EMBREE_MISSING.into()));
     }
+    let stage = match domain {
+        Domain::Vertex => Stage::Sdf,
+        Domain::Face => Stage::SdfFaces,
+    };
     let key = key(
-        Stage::Sdf,
+        stage,
         json!({ "rays": rays, "cone": cone, "backend": backend }),
         vec![m.digest.clone()],
     );
@@ -694,46 +713,60 @@ fn sdf(
             cone_angle_deg: cone,
             ..Default::default()
         };
-        // one ray caster for both the per-vertex and the per-face rays
-        let (v, f) = match backend {
-            RayBackend::Bvh => sdf_fields(&m.mesh, &sdf::Bvh::new(&m.mesh), &p),
+        let (raw, normalized, missed) = match backend {
+            RayBackend::Bvh => sdf_of(&m.mesh, &sdf::Bvh::new(&m.mesh), &p, domain),
             #[cfg(feature = "embree")]
             RayBackend::Embree => {
-                sdf::EmbreeScene::new(&m.mesh).and_then(|s| sdf_fields(&m.mesh, &s, &p))
+                sdf::EmbreeScene::new(&m.mesh).and_then(|s| sdf_of(&m.mesh, &s, &p, domain))
             }
             #[cfg(not(feature = "embree"))]
             RayBackend::Embree => unreachable!("checked by RayBackend::available"),
         }
-        .map_err(|e| Error::stage(&m.source, "sdf", e))?;
-        let meta = SdfMeta {
-            missed_vertices: v.missed.iter().filter(|x| **x).count(),
-            missed_faces: f.missed.iter().filter(|x| **x).count(),
+        .map_err(|e| Error::stage(&m.source, stage.name(), e))?;
+        let meta = match domain {
+            Domain::Vertex => SdfMeta {
+                missed_vertices: missed,
+                missed_faces: 0,
+            },
+            Domain::Face => SdfMeta {
+                missed_vertices: 0,
+                missed_faces: missed,
+            },
         };
-        let ch = |domain, value: SdfValue, data: Vec<f64>| {
+        let ch = |value: SdfValue, data: Vec<f64>| {
             Field::from_channels(domain, vec![value.channel_name().into()], &[data])
         };
         Ok((
             Payload::Fields(vec![
-                ch(Domain::Vertex, SdfValue::Raw, v.raw),
-                ch(Domain::Vertex, SdfValue::Normalized, v.normalized),
-                ch(Domain::Face, SdfValue::Raw, f.raw),
-                ch(Domain::Face, SdfValue::Normalized, f.normalized),
+                ch(SdfValue::Raw, raw),
+                ch(SdfValue::Normalized, normalized),
             ]),
             meta,
         ))
     })
 }
 
-/// Per-vertex and per-face SDF of `mesh` through one ray caster.
-fn sdf_fields<T: sdf::Tracer>(
+/// The SDF of `mesh` at its vertices or faces through one ray caster: (raw, normalised,
+/// number of elements no ray hit).
+fn sdf_of<T: sdf::Tracer>(
     mesh: &Mesh,
     tracer: &T,
     p: &sdf::SdfParams,
-) -> std::result::Result<(sdf::VertexSdf, sdf::FaceSdf), sdf::Error> {
-    Ok((
-        sdf::vertex_sdf_with(mesh, tracer, p)?,
-        sdf::face_sdf_with(mesh, tracer, p)?,
-    ))
+    domain: Domain,
+) -> std::result::Result<(Vec<f64>, Vec<f64>, usize), sdf::Error> {
+    let count = |m: &[bool]| m.iter().filter(|x| **x).count();
+    Ok(match domain {
+        Domain::Vertex => {
+            let v = sdf::vertex_sdf_with(mesh, tracer, p)?;
+            let n = count(&v.missed);
+            (v.raw, v.normalized, n)
+        }
+        Domain::Face => {
+            let f = sdf::face_sdf_with(mesh, tracer, p)?;
+            let n = count(&f.missed);
+            (f.raw, f.normalized, n)
+        }
+    })
 }
 
 /// The non-fatal warnings of a finished request, one line each, prefixed with the mesh:
@@ -755,12 +788,15 @@ pub fn warnings(run: &Run) -> Vec<String> {
             }
         }
     }
-    if let Some(m) = run.artifact(Stage::Sdf).and_then(|a| SdfMeta::of(a).ok()) {
-        if m.missed_faces > 0 {
-            w.push(format!(
-                "{src}: {} faces had no SDF ray hit (values filled from neighbours)",
-                m.missed_faces
-            ));
+    for s in [Stage::Sdf, Stage::SdfFaces] {
+        if let Some(m) = run.artifact(s).and_then(|a| SdfMeta::of(a).ok()) {
+            for (n, what) in [(m.missed_vertices, "vertices"), (m.missed_faces, "faces")] {
+                if n > 0 {
+                    w.push(format!(
+                        "{src}: {n} {what} had no SDF ray hit (values filled from neighbours)"
+                    ));
+                }
+            }
         }
     }
     if let Some(Payload::Labels(l)) = run.artifact(Stage::Labels).map(|a| &a.payload) {

@@ -508,16 +508,18 @@ fn py_sdf<'py>(
     };
     p.validate().map_err(value_error)?;
     let cache = cache_from(cache)?;
-    let (pl, w) = run_stage(py, &input, &p, Stage::Sdf, &cache)?;
     let value = if normalized {
         SdfValue::Normalized
     } else {
         SdfValue::Raw
     };
-    let Payload::Fields(fs) = pl else {
-        return Err(value_error("internal: sdf is not a fields artifact"));
-    };
-    let pick = |domain: Domain| -> PyResult<Vec<f64>> {
+    // the per-vertex (stage sdf) and per-face (stage sdf_faces) fields
+    let (pv, wv) = run_stage(py, &input, &p, Stage::Sdf, &cache)?;
+    let (pf, wf) = run_stage(py, &input, &p, Stage::SdfFaces, &cache)?;
+    let pick = |pl: Payload, domain: Domain| -> PyResult<Vec<f64>> {
+        let Payload::Fields(fs) = pl else {
+            return Err(value_error("internal: sdf is not a fields artifact"));
+        };
         let want = match value {
             SdfValue::Normalized => "sdf",
             SdfValue::Raw => "sdf_raw",
@@ -531,7 +533,9 @@ fn py_sdf<'py>(
                 ))
             })
     };
-    let (pv, pf) = (pick(Domain::Vertex)?, pick(Domain::Face)?);
+    let (pv, pf) = (pick(pv, Domain::Vertex)?, pick(pf, Domain::Face)?);
+    let mut w = wv;
+    w.extend(wf.into_iter().filter(|x| x.contains("faces")));
     Ok((pv.into_pyarray(py), pf.into_pyarray(py), w))
 }
 

@@ -36,6 +36,87 @@ pub(crate) fn pcg(
     let mut p = z.clone();
     let mut q = vec![0.0; n];
     let mut rz = dot(&r, &z);
+    let mut rn = norm(&r);
+    let mut it = 0;
+    // Three passes per step instead of seven (the loop is memory-bound): q = A p with
+    // p.q in the same pass; x, r, z with r.z and |r|^2 in one pass; then p. Every sum runs
+    // over l in increasing order exactly as the separate `dot`/`norm` passes did, so the
+    // iterates are bit for bit those of the textbook loop (tested against it).
+    while it < max_iter {
+        if rn <= target || rn == 0.0 {
+            break;
+        }
+        let pq = apply_system_dot(m, a, &p, &mut q);
+        if pq.is_nan() || pq <= 0.0 {
+            break;
+        }
+        let step = rz / pq;
+        let (mut rz_new, mut rr) = (0.0, 0.0);
+        for l in 0..n {
+            x[l] += step * p[l];
+            let rl = r[l] - step * q[l];
+            r[l] = rl;
+            let zl = rl * inv_diag[l];
+            z[l] = zl;
+            rz_new += rl * zl;
+            rr += rl * rl;
+        }
+        let beta = rz_new / rz;
+        for (pl, &zl) in p.iter_mut().zip(&z) {
+            *pl = zl + beta * *pl;
+        }
+        rz = rz_new;
+        rn = rr.sqrt();
+        it += 1;
+    }
+    it
+}
+
+/// `q = (I + L_a) p` as [`apply_system`], returning `p . q` summed in vertex order.
+fn apply_system_dot(m: &Model<'_>, a: &[f64], p: &[f64], q: &mut [f64]) -> f64 {
+    let off = &m.graph.offsets;
+    let nb = &m.graph.neighbors;
+    let mut pq = 0.0;
+    for (l, (ql, &pl)) in q.iter_mut().zip(p).enumerate() {
+        let (lo, hi) = (off[l], off[l + 1]);
+        let mut s = pl;
+        for (&ae, &j) in a[lo..hi].iter().zip(&nb[lo..hi]) {
+            s += ae * (pl - p[j as usize]);
+        }
+        *ql = s;
+        pq += pl * s;
+    }
+    pq
+}
+
+/// The textbook loop (one pass per vector operation), kept as the reference the fused
+/// [`pcg`] must match bit for bit.
+#[cfg(test)]
+pub(crate) fn pcg_reference(
+    m: &Model<'_>,
+    a: &[f64],
+    rhs: &[f64],
+    x: &mut [f64],
+    max_iter: usize,
+    rtol: f64,
+) -> usize {
+    let n = m.n();
+    let off = &m.graph.offsets;
+    let mut inv_diag = vec![0.0; n];
+    for l in 0..n {
+        let s: f64 = a[off[l]..off[l + 1]].iter().sum();
+        inv_diag[l] = 1.0 / (1.0 + s);
+    }
+    let mut r = vec![0.0; n];
+    apply_system(m, a, x, &mut r);
+    for (rl, &bl) in r.iter_mut().zip(rhs) {
+        *rl = bl - *rl;
+    }
+    let target = rtol * norm(rhs);
+    let mut z: Vec<f64> = r.iter().zip(&inv_diag).map(|(r, d)| r * d).collect();
+    let mut p = z.clone();
+    let mut q = vec![0.0; n];
+    let mut rz = dot(&r, &z);
     let mut it = 0;
     while it < max_iter {
         let rn = norm(&r);
@@ -68,4 +149,37 @@ pub(crate) fn pcg(
 
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::SolveParams;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn fused_pcg_matches_the_textbook_loop_bit_for_bit() {
+        let mesh = curvature::shapes::icosphere(1.0, 4).unwrap();
+        let g = mesh_io::VertexGraph::new(&mesh);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let n = mesh.n_vertices();
+        let f: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let w: Vec<f64> = (0..g.neighbors.len())
+            .map(|_| rng.gen_range(0.1..1.0))
+            .collect();
+        let a: Vec<f64> = (0..g.neighbors.len())
+            .map(|_| rng.gen_range(0.0..50.0))
+            .collect();
+        let m = Model::new_unchecked(&g, &w, &f, None, &SolveParams::default());
+        for (steps, rtol) in [(1, 0.0), (7, 0.0), (100, 0.0), (10_000, 1e-8)] {
+            let (mut x1, mut x2) = (f.clone(), f.clone());
+            for v in x1.iter_mut().chain(x2.iter_mut()) {
+                *v *= 0.5;
+            }
+            let s1 = pcg(&m, &a, &f, &mut x1, steps, rtol);
+            let s2 = pcg_reference(&m, &a, &f, &mut x2, steps, rtol);
+            assert_eq!(s1, s2, "{steps} steps, rtol {rtol}");
+            assert!(x1.iter().zip(&x2).all(|(p, q)| p.to_bits() == q.to_bits()));
+        }
+    }
 }

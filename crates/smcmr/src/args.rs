@@ -38,7 +38,7 @@ pub enum Cmd {
     Affinity(AffinityArgs),
     /// The --eigs smallest non-trivial eigenpairs of the affinity matrix as an artifact.
     Spectra(SpectraArgs),
-    /// Shape diameter function (per vertex and per face) as an artifact.
+    /// Shape diameter function per vertex (or per face with --faces) as an artifact.
     Sdf(SdfArgs),
     /// Step 1: the SMCMR minimiser u* of each channel of f, as an artifact.
     Solve(SolveArgs),
@@ -159,6 +159,9 @@ pub struct SdfArgs {
     /// SDF ray caster: bvh (built in) or embree (builds with `--features embree` only).
     #[arg(long, value_parser = enum_arg::<RayBackend>)]
     pub ray_backend: Option<RayBackend>,
+    /// The per-face SDF (stage sdf_faces) instead of the per-vertex one.
+    #[arg(long)]
+    pub faces: bool,
 }
 
 /// `solve`.
@@ -263,7 +266,7 @@ pub struct ExportArgs {
     /// Output file: .npy, .csv, or .mtx (matrices).
     #[arg(short, long)]
     pub out: PathBuf,
-    /// Which field of an SDF artifact: raw (per face, mesh units), normalized (per face), vertex (raw), vertex-normalized [default: raw].
+    /// Which field of an SDF artifact: raw (mesh units) or normalized [default: raw].
     #[arg(long)]
     pub field: Option<String>,
 }

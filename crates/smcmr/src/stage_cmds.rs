@@ -121,7 +121,7 @@ pub fn sdf(a: SdfArgs, log: &Log) -> Result<()> {
     let mut set = vec![];
     a.apply(&mut p, &mut set);
     let req = StageRequest {
-        target: Stage::Sdf,
+        target: if a.faces { Stage::SdfFaces } else { Stage::Sdf },
         given: vec![],
         set,
     };
@@ -329,16 +329,16 @@ pub fn export(a: ExportArgs, log: &Log) -> Result<()> {
             let ch: Vec<&[f64]> = (0..f.d()).map(|c| f.channel(c)).collect();
             dense(&export::rows_from_channels(&ch), Some(&f.names))?;
         }
-        Payload::Fields(_) => {
-            let (domain, value) = match a.field.as_deref().unwrap_or("raw") {
-                "raw" => (Domain::Face, SdfValue::Raw),
-                "normalized" => (Domain::Face, SdfValue::Normalized),
-                "vertex" => (Domain::Vertex, SdfValue::Raw),
-                "vertex-normalized" => (Domain::Vertex, SdfValue::Normalized),
+        Payload::Fields(fs) => {
+            // the artifact's own domain: per vertex (`sdf`) or per face (`sdf_faces`)
+            let domain = fs.first().map_or(Domain::Vertex, |f| f.domain);
+            let value = match a.field.as_deref().unwrap_or("raw") {
+                "raw" => SdfValue::Raw,
+                "normalized" => SdfValue::Normalized,
                 other => {
                     return Err(Error::Param(format!(
-                    "--field must be raw, normalized, vertex or vertex-normalized, got '{other}'"
-                )))
+                        "--field must be raw or normalized, got '{other}'"
+                    )))
                 }
             };
             let pick =

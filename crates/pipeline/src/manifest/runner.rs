@@ -62,6 +62,14 @@ pub fn run(
 ) -> Result<RunSummary> {
     let items = plan.items(shard);
     let total = items.len();
+    // temporaries of an earlier run killed mid-write (its process is gone)
+    mesh_io::remove_stale_temporaries(&plan.out);
+    for v in &plan.variants {
+        let vdir = plan.variant_dir(v);
+        for d in [vdir.clone(), vdir.join("rows"), vdir.join("meshes")] {
+            mesh_io::remove_stale_temporaries(&d);
+        }
+    }
     let done = AtomicUsize::new(0);
     let start = Instant::now();
     let outputs = if plan.manifest.output.all_outputs {
