@@ -21,6 +21,7 @@ pub mod seg;
 pub mod stl;
 pub mod topology;
 pub mod vec3;
+mod vtk_xml;
 pub mod vtp;
 
 pub use atomic::{write_all_atomic, write_all_atomic_with, write_atomic, write_atomic_with};
