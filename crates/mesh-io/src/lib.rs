@@ -23,6 +23,7 @@ pub mod topology;
 pub mod vec3;
 mod vtk_xml;
 pub mod vtp;
+pub mod vtu;
 
 pub use atomic::{write_all_atomic, write_all_atomic_with, write_atomic, write_atomic_with};
 pub use error::MeshError;
