@@ -1,6 +1,7 @@
-//! Writes a small segmented mesh as `.vtp`, `.ply` and `.obj` (+ `.mtl`) into `DIR`, for
-//! the Python cross-checks in `crates/mesh-io/tests/python/test_formats.py` (which holds
-//! the same constants and compares what meshio, VTK and trimesh load against them).
+//! Writes a small segmented mesh as `.vtp`, `.vtu`, `.ply` and `.obj` (+ `.mtl`) into
+//! `DIR`, for the Python cross-checks in `crates/mesh-io/tests/python/test_formats.py`
+//! (which holds the same constants and compares what meshio, VTK and trimesh load against
+//! them).
 //!
 //! Usage: `cargo run -p mesh-io --example write_formats -- DIR`
 
@@ -50,34 +51,36 @@ fn run(dir: &Path) -> Result<(), mesh_io::MeshError> {
     let vl: Vec<i32> = VERTEX_LABELS.iter().map(|&l| l as i32).collect();
     let height: Vec<f64> = VERTICES.iter().map(|v| v[2]).collect();
     let xy: Vec<f64> = VERTICES.iter().flat_map(|v| [v[0], v[1]]).collect();
-    let vtp = mesh_io::vtp::to_bytes(
-        &mesh,
-        &[
-            VtpArray {
-                name: "vertex_label",
-                values: VtpValues::Int32(&vl),
-            },
-            VtpArray {
-                name: "height",
-                values: VtpValues::Float64 {
-                    components: 1,
-                    values: &height,
-                },
-            },
-            VtpArray {
-                name: "xy",
-                values: VtpValues::Float64 {
-                    components: 2,
-                    values: &xy,
-                },
-            },
-        ],
-        &[VtpArray {
+    // Named like the pipeline's arrays: `label` on the points and on the cells.
+    let point_data = [
+        VtpArray {
             name: "label",
-            values: VtpValues::Int32(&fl),
-        }],
-    )?;
+            values: VtpValues::Int32(&vl),
+        },
+        VtpArray {
+            name: "height",
+            values: VtpValues::Float64 {
+                components: 1,
+                values: &height,
+            },
+        },
+        VtpArray {
+            name: "xy",
+            values: VtpValues::Float64 {
+                components: 2,
+                values: &xy,
+            },
+        },
+    ];
+    let cell_data = [VtpArray {
+        name: "label",
+        values: VtpValues::Int32(&fl),
+    }];
+    let vtp = mesh_io::vtp::to_bytes(&mesh, &point_data, &cell_data)?;
     mesh_io::write_atomic(&dir.join("octa.vtp"), &vtp)?;
+    // The same arrays as an UnstructuredGrid, which meshio reads (it has no .vtp reader).
+    let vtu = mesh_io::vtu::to_bytes(&mesh, &point_data, &cell_data)?;
+    mesh_io::write_atomic(&dir.join("octa.vtu"), &vtu)?;
     let ply =
         mesh_io::ply::to_bytes_labelled(&mesh, Some(&VERTEX_LABELS), &FACE_LABELS, &PART_RGB)?;
     mesh_io::write_atomic(&dir.join("octa.ply"), &ply)?;

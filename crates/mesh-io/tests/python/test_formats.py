@@ -55,7 +55,7 @@ def files(tmp_path_factory):
             cwd=ROOT,
             check=True,
         )
-    for name in ["octa.vtp", "octa.ply", "octa.obj", "octa.mtl"]:
+    for name in ["octa.vtp", "octa.vtu", "octa.ply", "octa.obj", "octa.mtl"]:
         assert (d / name).is_file(), f"{name} missing in {d}"
     return d
 
@@ -64,6 +64,25 @@ def assert_integer_equal(got, want):
     got = np.asarray(got)
     assert np.issubdtype(got.dtype, np.integer), got.dtype
     np.testing.assert_array_equal(got.ravel(), want)
+
+
+def check_vtk_arrays(data):
+    """The arrays every VTK XML output carries: integer labels on cells and points,
+    Float64 `height` and two-component `xy` on points."""
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    label = data.GetCellData().GetArray("label")
+    assert label.GetDataTypeAsString() == "int"
+    assert_integer_equal(vtk_to_numpy(label), FACE_LABELS)
+    vlabel = data.GetPointData().GetArray("label")
+    assert vlabel.GetDataTypeAsString() == "int"
+    assert_integer_equal(vtk_to_numpy(vlabel), VERTEX_LABELS)
+    height = data.GetPointData().GetArray("height")
+    assert height.GetDataTypeAsString() == "double"
+    np.testing.assert_array_equal(vtk_to_numpy(height), VERTICES[:, 2])
+    xy = data.GetPointData().GetArray("xy")
+    assert xy.GetNumberOfComponents() == 2
+    np.testing.assert_array_equal(vtk_to_numpy(xy), VERTICES[:, :2])
 
 
 # --- VTK XML PolyData -------------------------------------------------------------------
@@ -84,34 +103,93 @@ def test_vtk_reads_vtp_geometry_and_integer_labels(files):
     np.testing.assert_array_equal(vtk_to_numpy(polys.GetConnectivityArray()), TRIANGLES.ravel())
     np.testing.assert_array_equal(vtk_to_numpy(polys.GetOffsetsArray()), np.arange(0, 25, 3))
 
-    label = p.GetCellData().GetArray("label")
-    assert label.GetDataTypeAsString() == "int"
-    assert_integer_equal(vtk_to_numpy(label), FACE_LABELS)
-    vlabel = p.GetPointData().GetArray("vertex_label")
-    assert vlabel.GetDataTypeAsString() == "int"
-    assert_integer_equal(vtk_to_numpy(vlabel), VERTEX_LABELS)
-
-    height = p.GetPointData().GetArray("height")
-    assert height.GetDataTypeAsString() == "double"
-    np.testing.assert_array_equal(vtk_to_numpy(height), VERTICES[:, 2])
-    xy = p.GetPointData().GetArray("xy")
-    assert xy.GetNumberOfComponents() == 2
-    np.testing.assert_array_equal(vtk_to_numpy(xy), VERTICES[:, :2])
+    check_vtk_arrays(p)
     # The colour-bar range ParaView would show is the integer label range.
-    assert label.GetRange() == (0.0, N_PARTS - 1.0)
+    assert p.GetCellData().GetArray("label").GetRange() == (0.0, N_PARTS - 1.0)
 
 
-def test_meshio_vtp(files):
+def test_meshio_cannot_read_vtp(files):
+    # meshio 5.3.5 has no PolyData reader: it deduces no format from '.vtp', and its VTU
+    # reader rejects type="PolyData". The .vtu twin is the file for meshio. Should a
+    # meshio release read .vtp, check what it returns instead.
     meshio = pytest.importorskip("meshio")
     try:
         m = meshio.read(files / "octa.vtp")
-    except meshio.ReadError as e:
-        # meshio 5.3.5 has no PolyData reader (it deduces no format from '.vtp', and its
-        # VTU reader rejects type="PolyData").
-        pytest.skip(f"meshio {meshio.__version__} cannot read .vtp: {e}")
+    except meshio.ReadError:
+        # (meshio.read with file_format="vtu" prints this and calls sys.exit)
+        with pytest.raises(meshio.ReadError, match="Expected type UnstructuredGrid"):
+            meshio.vtu.read(files / "octa.vtp")
+        return
     np.testing.assert_array_equal(m.points, VERTICES)
     assert_integer_equal(m.cell_data["label"][0], FACE_LABELS)
-    assert_integer_equal(m.point_data["vertex_label"], VERTEX_LABELS)
+    assert_integer_equal(m.point_data["label"], VERTEX_LABELS)
+
+
+# --- VTK XML UnstructuredGrid --------------------------------------------------------------
+
+
+def test_meshio_reads_vtu_with_integer_labels(files):
+    meshio = pytest.importorskip("meshio")
+    m = meshio.read(files / "octa.vtu")
+    assert m.points.dtype == np.float64
+    np.testing.assert_array_equal(m.points, VERTICES)
+    assert [b.type for b in m.cells] == ["triangle"]
+    np.testing.assert_array_equal(m.cells_dict["triangle"], TRIANGLES)
+
+    (label,) = m.cell_data["label"]
+    assert label.dtype == np.int32 and label.shape == FACE_LABELS.shape
+    assert_integer_equal(label, FACE_LABELS)
+    vlabel = m.point_data["label"]
+    assert vlabel.dtype == np.int32 and vlabel.shape == VERTEX_LABELS.shape
+    assert_integer_equal(vlabel, VERTEX_LABELS)
+    assert m.point_data["height"].shape == (6,)
+    np.testing.assert_array_equal(m.point_data["height"], VERTICES[:, 2])
+    np.testing.assert_array_equal(m.point_data["xy"], VERTICES[:, :2])
+
+
+def test_vtk_reads_vtu_geometry_and_integer_labels(files):
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    r = vtk.vtkXMLUnstructuredGridReader()
+    r.SetFileName(str(files / "octa.vtu"))
+    r.Update()
+    assert r.GetErrorCode() == 0
+    g = r.GetOutput()
+    assert (g.GetNumberOfPoints(), g.GetNumberOfCells()) == (6, 8)
+    np.testing.assert_array_equal(vtk_to_numpy(g.GetPoints().GetData()), VERTICES)
+    assert all(g.GetCellType(c) == vtk.VTK_TRIANGLE for c in range(8))
+    cells = g.GetCells()
+    np.testing.assert_array_equal(vtk_to_numpy(cells.GetConnectivityArray()), TRIANGLES.ravel())
+    np.testing.assert_array_equal(vtk_to_numpy(cells.GetOffsetsArray()), np.arange(0, 25, 3))
+    check_vtk_arrays(g)
+
+
+def test_vtu_and_vtp_carry_the_same_arrays(files):
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    out = []
+    for reader, name in [
+        (vtk.vtkXMLPolyDataReader(), "octa.vtp"),
+        (vtk.vtkXMLUnstructuredGridReader(), "octa.vtu"),
+    ]:
+        reader.SetFileName(str(files / name))
+        reader.Update()
+        d = reader.GetOutput()
+        arrays = {}
+        for where, fd in [("point", d.GetPointData()), ("cell", d.GetCellData())]:
+            for i in range(fd.GetNumberOfArrays()):
+                a = fd.GetArray(i)
+                arrays[where, a.GetName()] = (a.GetDataTypeAsString(), vtk_to_numpy(a).tolist())
+        out.append(arrays)
+    assert out[0] == out[1]
+    assert sorted(out[0]) == [
+        ("cell", "label"),
+        ("point", "height"),
+        ("point", "label"),
+        ("point", "xy"),
+    ]
 
 
 # --- PLY ----------------------------------------------------------------------------------
@@ -131,14 +209,37 @@ def test_trimesh_ply_has_one_colour_per_part_and_integer_labels(files):
     assert_integer_equal(raw["vertex"]["data"]["label"], VERTEX_LABELS)
 
 
+def test_vtk_reads_ply_geometry_and_one_colour_per_part(files):
+    # vtkPLYReader keeps x y z, vertex_indices, red green blue (as the cell array "RGB"),
+    # normals, texture coordinates and a face "intensity" (as unsigned char); it drops every
+    # other property, so no PLY layout gives VTK the labels: read the .vtp or .vtu for them.
+    vtk = pytest.importorskip("vtk")
+    from vtk.util.numpy_support import vtk_to_numpy
+
+    r = vtk.vtkPLYReader()
+    r.SetFileName(str(files / "octa.ply"))
+    r.Update()
+    p = r.GetOutput()
+    assert (p.GetNumberOfPoints(), p.GetNumberOfCells()) == (6, 8)
+    np.testing.assert_array_equal(vtk_to_numpy(p.GetPoints().GetData()), VERTICES)
+    polys = vtk_to_numpy(p.GetPolys().GetConnectivityArray())
+    np.testing.assert_array_equal(polys, TRIANGLES.ravel())
+    rgb = vtk_to_numpy(p.GetCellData().GetArray("RGB"))
+    np.testing.assert_array_equal(rgb, PART_RGB[FACE_LABELS])
+    assert p.GetCellData().GetArray("label") is None
+
+
 def test_meshio_ply(files):
     meshio = pytest.importorskip("meshio")
     try:
         m = meshio.read(files / "octa.ply")
     except TypeError as e:
-        # meshio 5.3.5's binary PLY reader takes one value per scalar face property (it
-        # indexes [0] after reading a single item), so any per-face property, colour or
-        # label, fails with "object of type 'numpy.int32' has no len()".
+        # meshio 5.3.5's binary PLY reader (meshio/ply/_ply.py, _read_binary) reads the face
+        # element column by column: a list property as num_cells consecutive lists, any
+        # other property as one single value ([0], lines 322-326), which Mesh() then rejects
+        # ("object of type 'numpy.int32' has no len()"). So a binary PLY can have no face
+        # property but vertex_indices, whatever its type or position; only its ASCII reader
+        # takes face properties (after vertex_indices). The .vtu is the file for meshio.
         pytest.xfail(f"meshio {meshio.__version__} binary PLY face properties: {e}")
     np.testing.assert_array_equal(m.points, VERTICES)
     np.testing.assert_array_equal(m.cells_dict["triangle"], TRIANGLES)
