@@ -113,7 +113,9 @@ pub struct Outputs {
     /// `NAME.seg` (always useful; cheap).
     pub seg: bool,
     /// `NAME.vlabels` per-vertex labels, `NAME.ply` (integer labels, a colour per part),
-    /// `NAME.vtp` (VTK XML PolyData: f, u*, H, sdf and integer labels), `NAME.obj` with
+    /// `NAME.vtp` (VTK XML PolyData: f, u*, H, sdf and integer labels), `NAME.vtu` (the
+    /// same arrays as an UnstructuredGrid: the `.vtp` is the surface ParaView and pyvista
+    /// open, the `.vtu` its twin for meshio, which cannot read `.vtp`), `NAME.obj` with
     /// `NAME.mtl` (a group and a material per part).
     pub meshes: bool,
     /// `NAME.png` preview.
@@ -219,6 +221,7 @@ pub fn write_outputs(
             values: VtpValues::Int32(&tl),
         }];
         add("vtp", mesh_io::vtp::to_bytes(mesh, &pd, &cd)?);
+        add("vtu", mesh_io::vtu::to_bytes(mesh, &pd, &cd)?);
         let mtl = format!("{name}.mtl");
         let obj = mesh_io::obj::to_parts(mesh, &tri_labels, Some((&mtl, &pal)))?;
         add("obj", obj.obj.into_bytes());
