@@ -21,7 +21,9 @@ pub mod seg;
 pub mod stl;
 pub mod topology;
 pub mod vec3;
+mod vtk_xml;
 pub mod vtp;
+pub mod vtu;
 
 pub use atomic::{
     remove_stale_temporaries, write_all_atomic, write_all_atomic_with, write_atomic,
