@@ -110,6 +110,7 @@ fn embedded_default_segments_into_three_balls() {
     for f in [
         "snowman.ply",
         "snowman.vtp",
+        "snowman.vtu",
         "snowman.obj",
         "snowman.mtl",
         "snowman.png",

@@ -10,7 +10,8 @@ use crate::model::Model;
 /// `|rhs - A x| <= rtol |rhs|` or after `max_iter` steps, or on a breakdown
 /// (`p^T A p <= 0`, only possible through rounding). Every step decreases the quadratic
 /// `1/2 x^T A x - rhs^T x`, so a warm-started truncated solve never increases it.
-/// Returns the number of steps taken. Cost per step O(#entries).
+/// Returns the number of steps taken and the final relative residual
+/// `|rhs - A x| / |rhs|` (0 for `rhs = 0`). Cost per step O(#entries).
 pub(crate) fn pcg(
     m: &Model<'_>,
     a: &[f64],
@@ -18,7 +19,7 @@ pub(crate) fn pcg(
     x: &mut [f64],
     max_iter: usize,
     rtol: f64,
-) -> usize {
+) -> (usize, f64) {
     let n = m.n();
     let off = &m.graph.offsets;
     let mut inv_diag = vec![0.0; n];
@@ -31,7 +32,8 @@ pub(crate) fn pcg(
     for (rl, &bl) in r.iter_mut().zip(rhs) {
         *rl = bl - *rl;
     }
-    let target = rtol * norm(rhs);
+    let rhs_norm = norm(rhs);
+    let target = rtol * rhs_norm;
     let mut z: Vec<f64> = r.iter().zip(&inv_diag).map(|(r, d)| r * d).collect();
     let mut p = z.clone();
     let mut q = vec![0.0; n];
@@ -69,7 +71,7 @@ pub(crate) fn pcg(
         rn = rr.sqrt();
         it += 1;
     }
-    it
+    (it, if rhs_norm > 0.0 { rn / rhs_norm } else { 0.0 })
 }
 
 /// `q = (I + L_a) p` as [`apply_system`], returning `p . q` summed in vertex order.
@@ -176,10 +178,19 @@ mod tests {
             for v in x1.iter_mut().chain(x2.iter_mut()) {
                 *v *= 0.5;
             }
-            let s1 = pcg(&m, &a, &f, &mut x1, steps, rtol);
+            let (s1, rel) = pcg(&m, &a, &f, &mut x1, steps, rtol);
             let s2 = pcg_reference(&m, &a, &f, &mut x2, steps, rtol);
             assert_eq!(s1, s2, "{steps} steps, rtol {rtol}");
             assert!(x1.iter().zip(&x2).all(|(p, q)| p.to_bits() == q.to_bits()));
+            // the reported residual is the true one of the returned iterate
+            let mut ax = vec![0.0; n];
+            apply_system(&m, &a, &x1, &mut ax);
+            let true_rel =
+                norm(&ax.iter().zip(&f).map(|(y, b)| b - y).collect::<Vec<_>>()) / norm(&f);
+            assert!(
+                (rel - true_rel).abs() <= 1e-9 * true_rel.max(1e-30) + 1e-14,
+                "{rel} vs {true_rel}"
+            );
         }
     }
 }

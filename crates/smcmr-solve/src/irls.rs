@@ -33,7 +33,7 @@ pub(crate) fn run(
     for k in 0..outer {
         s.coefficients_at(m, &u);
         prev.copy_from_slice(&u);
-        let steps = pcg(m, &s.a, m.f, &mut u, cg_max, params.cg_tol);
+        let (steps, cg_rel) = pcg(m, &s.a, m.f, &mut u, cg_max, params.cg_tol);
         let rc = rel_change(&u, &prev);
         let j = energy_of(m, &u, &mut s.g);
         if !(j.is_finite() && rc.is_finite()) {
@@ -43,6 +43,7 @@ pub(crate) fn run(
             )));
         }
         log.push(j, rc, steps);
+        log.inner_residual.push(cg_rel);
         if rc < params.tol {
             break;
         }

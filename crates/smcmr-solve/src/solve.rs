@@ -21,6 +21,11 @@ pub struct ChannelLog {
     /// (Absent from logs written before it was recorded: read as empty.)
     #[serde(default)]
     pub inner: Vec<usize>,
+    /// IRLS only: the relative residual `|f - (I + L_a) u| / |f|` of the lagged linear
+    /// system when its CG stopped, per iteration (empty for the other schemes, and in logs
+    /// written before it was recorded).
+    #[serde(default)]
+    pub inner_residual: Vec<f64>,
     /// `|grad J(u)|_2` at the returned `u` (see [`crate::stationarity_residual`]).
     pub residual: f64,
     /// The regularisation `eps` used for this channel (units of `f`).
@@ -34,6 +39,7 @@ impl ChannelLog {
             energy: vec![j0],
             rel_change: Vec::new(),
             inner: Vec::new(),
+            inner_residual: Vec::new(),
             residual: 0.0,
             eps,
         }

@@ -27,11 +27,12 @@ fn log_solver(log: &Log, mesh: &str, logs: &[ChannelLog]) {
     };
     for (c, l) in logs.iter().enumerate() {
         log.vv(&format!(
-            "{mesh}: solve channel {c}: {} iterations, J {}; rel. change {}; inner steps {:?}; stationarity residual {:.3e}",
+            "{mesh}: solve channel {c}: {} iterations, J {}; rel. change {}; inner steps {:?}; CG rel. residual {}; stationarity residual {:.3e}",
             l.iterations,
             join(&l.energy, |x| format!("{x:.6e}"), " -> "),
             join(&l.rel_change, |x| format!("{x:.2e}"), " "),
             l.inner,
+            join(&l.inner_residual, |x| format!("{x:.2e}"), " "),
             l.residual
         ));
     }
