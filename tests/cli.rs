@@ -246,6 +246,8 @@ fn cache_reruns_only_what_changed() {
             "--seg-only",
             "--cache",
             cache.to_str().unwrap(),
+            "--feature",
+            "spectral",
         ];
         a.extend_from_slice(extra);
         let o = run(&a);
@@ -653,7 +655,10 @@ fn flags_that_do_not_apply_are_errors_that_say_why() {
         a.extend_from_slice(extra);
         run(&a)
     };
-    fails_with(&seg(&["--rays", "10"]), "--rays has no effect here");
+    fails_with(
+        &seg(&["--feature", "spectral", "--rays", "10"]),
+        "--rays has no effect here",
+    );
     fails_with(
         &seg(&["--feature", "sdf", "-d", "3"]),
         "-d has no effect here",
@@ -664,7 +669,16 @@ fn flags_that_do_not_apply_are_errors_that_say_why() {
     );
     fails_with(&seg(&["--seeds", "1,2"]), "--method seeded only");
     fails_with(
-        &seg(&["--method", "dp", "-d", "1", "--restarts", "3"]),
+        &seg(&[
+            "--feature",
+            "spectral",
+            "--method",
+            "dp",
+            "-d",
+            "1",
+            "--restarts",
+            "3",
+        ]),
         "k-means only",
     );
     fails_with(
@@ -685,7 +699,18 @@ fn flags_that_do_not_apply_are_errors_that_say_why() {
         "--alpha has no effect here",
     );
     fails_with(
-        &run(&["cluster", &ms, "--alpha", "99", "--rays", "3", "-o", &l]),
+        &run(&[
+            "cluster",
+            &ms,
+            "--feature",
+            "spectral",
+            "--alpha",
+            "99",
+            "--rays",
+            "3",
+            "-o",
+            &l,
+        ]),
         "--rays has no effect here",
     );
     fails_with(
@@ -846,12 +871,12 @@ fn provenance_holds_effective_parameters_and_manifests_warn_on_unread_ones() {
     // a parameter no variant reads is a warning in a manifest (an error on the command line)
     let text = std::fs::read_to_string(&m)
         .unwrap()
-        .replace("[params]\nd = 3\n", "[params]\nd = 3\nrays = 12\n");
+        .replace("[params]\nd = 3\n", "[params]\nd = 3\nmax_iter = 12\n");
     std::fs::write(&m, text).unwrap();
     let r = run(&["run", m.to_str().unwrap()]);
     assert!(r.status.success(), "{}", stderr(&r));
     assert!(
-        stderr(&r).contains("warning: [params] rays has no effect here"),
+        stderr(&r).contains("warning: [params] max_iter has no effect here"),
         "{}",
         stderr(&r)
     );
@@ -862,6 +887,12 @@ fn provenance_holds_effective_parameters_and_manifests_warn_on_unread_ones() {
     assert_eq!(vars.len(), 4);
     for v in vars {
         for n in pipeline::params::NAMES {
+            // spectral+sdf (the default) has one alpha per part, listed beside
+            if *n == "alpha" && v["params"]["feature"] == "spectral+sdf" {
+                assert_eq!(v["alpha_by_part"]["spectral"], 10.0);
+                assert_eq!(v["alpha_by_part"]["sdf"], 1.0);
+                continue;
+            }
             assert!(
                 !v["params"][*n].is_null(),
                 "{}: params.{n} is null",
@@ -905,4 +936,73 @@ fn psb_k_fixes_k_for_every_mesh() {
         .map(|l| l.split('\t').nth(2).unwrap())
         .collect();
     assert_eq!(ks, ["5", "5"], "{t}");
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    // `smcmr ... | head -1`: the reader goes away before the output is written
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+    let mut child = bin()
+        .args(["info", fixtures.join("dumbbell.ply").to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(o.status.success(), "{err}");
+}
+
+#[test]
+fn the_combined_feature_reuses_both_modes_cached_stages() {
+    let d = tmp("combined");
+    let ms = snowman_file(&d);
+    let cache = d.join("cache").display().to_string();
+    let o = d.join("o").display().to_string();
+    let seg = |feature: &str| {
+        let r = run(&[
+            "-v",
+            "segment",
+            &ms,
+            "--feature",
+            feature,
+            "-k",
+            "3",
+            "--seg-only",
+            "--cache",
+            &cache,
+            "-o",
+            &o,
+        ]);
+        assert!(r.status.success(), "{}", stderr(&r));
+        cache_line(&r)
+    };
+    seg("spectral");
+    seg("sdf");
+    // the combination computes no eigenpairs, casts no rays and re-solves neither part
+    let c = seg("spectral+sdf");
+    assert_eq!(count(&c, "spectra"), (0, 1), "{c}");
+    assert_eq!(count(&c, "sdf"), (0, 1), "{c}");
+    assert_eq!(count(&c, "solve"), (1, 2), "{c}");
+    assert_eq!(count(&c, "cluster"), (1, 0), "{c}");
+    // and a new SDF weight re-runs step 2 only
+    let r = run(&[
+        "-v",
+        "segment",
+        &ms,
+        "--sdf-weight",
+        "2",
+        "-k",
+        "3",
+        "--seg-only",
+        "--cache",
+        &cache,
+        "-o",
+        &o,
+    ]);
+    let c = cache_line(&r);
+    assert_eq!(count(&c, "solve"), (0, 3), "{c}");
+    assert_eq!(count(&c, "cluster"), (1, 0), "{c}");
 }

@@ -19,10 +19,29 @@ pub const EMBREE_MISSING: &str = "--ray-backend embree: this smcmr was built wit
 #[serde(rename_all = "lowercase")]
 pub enum Feature {
     /// The d lowest non-trivial eigenvectors of the curvature-weighted affinity matrix.
-    #[default]
     Spectral,
     /// The shape diameter function (one channel).
     Sdf,
+    /// Both: the spectral channels and the SDF channel, each group minimised as in its own
+    /// mode (its own alpha and boundary weights; the cached single-mode u* are reused), then
+    /// clustered together with each group scaled to unit total variance and the SDF group
+    /// weighted by `sdf_weight` (see [`crate::stages::cluster_channels`]).
+    /// The default: on the tuning quarter of the benchmark it scored 1-RI 0.141 / HD 0.150
+    /// against 0.192 / 0.187 (spectral) and 0.178 / 0.170 (sdf).
+    #[default]
+    #[serde(rename = "spectral+sdf")]
+    SpectralSdf,
+}
+
+impl Feature {
+    /// The single features this one is made of.
+    pub fn parts(self) -> &'static [Feature] {
+        match self {
+            Feature::Spectral => &[Feature::Spectral],
+            Feature::Sdf => &[Feature::Sdf],
+            Feature::SpectralSdf => &[Feature::Spectral, Feature::Sdf],
+        }
+    }
 }
 
 /// Step-2 clustering method.
@@ -139,12 +158,15 @@ pub struct Params {
     pub cleanup: Option<Cleanup>,
     /// Minimum piece area as a fraction of the surface, default 0.01.
     pub min_area: f64,
+    /// `feature = "spectral+sdf"`: weight of the SDF group against the spectral group in
+    /// step 2 (each group first scaled to unit total variance), default 0.7.
+    pub sdf_weight: f64,
 }
 
 impl Default for Params {
     fn default() -> Self {
         Params {
-            feature: Feature::Spectral,
+            feature: Feature::SpectralSdf,
             k: None,
             d: None,
             eigs: 15,
@@ -167,6 +189,9 @@ impl Default for Params {
             seeds: Vec::new(),
             cleanup: None,
             min_area: 0.01,
+            // chosen on the tuning quarter (ids = 1 mod 4): 0.25..2 all beat either mode
+            // alone; 0.6..0.8 scored best (see docs/results/README.md)
+            sdf_weight: 0.7,
         }
     }
 }
@@ -202,6 +227,7 @@ pub const NAMES: &[&str] = &[
     "seeds",
     "cleanup",
     "min_area",
+    "sdf_weight",
 ];
 
 /// The command-line spelling of a parameter: `-k`, `-d`, `--affinity-sigma`, ...
@@ -216,7 +242,7 @@ impl Params {
     /// The clustering method in force.
     pub fn method(&self) -> Method {
         self.method.unwrap_or(match self.feature {
-            Feature::Spectral => Method::Kmeans,
+            Feature::Spectral | Feature::SpectralSdf => Method::Kmeans,
             Feature::Sdf => Method::Dp,
         })
     }
@@ -224,7 +250,7 @@ impl Params {
     /// The length regulariser in force.
     pub fn alpha(&self) -> f64 {
         self.alpha.unwrap_or(match self.feature {
-            Feature::Spectral => 10.0,
+            Feature::Spectral | Feature::SpectralSdf => 10.0,
             Feature::Sdf => 1.0,
         })
     }
@@ -232,16 +258,41 @@ impl Params {
     /// The clean-up in force.
     pub fn cleanup(&self) -> Cleanup {
         self.cleanup.unwrap_or(match self.feature {
-            Feature::Spectral => Cleanup::Area,
+            Feature::Spectral | Feature::SpectralSdf => Cleanup::Area,
             Feature::Sdf => Cleanup::K,
         })
     }
 
-    /// The number of channels of f: d (default 8, at most `eigs`) for spectral, 1 for sdf.
+    /// The number of channels of f: d (default 8, at most `eigs`) for spectral, 1 for sdf,
+    /// both for spectral+sdf.
     pub fn d(&self) -> usize {
-        match self.feature {
-            Feature::Spectral => self.d.unwrap_or(DEFAULT_D).min(self.eigs),
-            Feature::Sdf => 1,
+        self.feature
+            .parts()
+            .iter()
+            .map(|f| match f {
+                Feature::Spectral => self.d.unwrap_or(DEFAULT_D).min(self.eigs),
+                _ => 1,
+            })
+            .sum()
+    }
+
+    /// The alpha in force for each part of the feature (`{"spectral": 10, "sdf": 1}` for
+    /// spectral+sdf without `--alpha`): what records show beside `alpha`, which stays
+    /// `null` when the parts differ.
+    pub fn alpha_by_part(&self) -> std::collections::BTreeMap<String, f64> {
+        self.feature
+            .parts()
+            .iter()
+            .map(|f| (show(f), self.part(*f).alpha()))
+            .collect()
+    }
+
+    /// The parameters of one single feature `f` of a combination: `feature = f`, and alpha
+    /// the one given, else `f`'s own default. For a single feature, `self` itself.
+    pub fn part(&self, f: Feature) -> Params {
+        Params {
+            feature: f,
+            ..self.clone()
         }
     }
 
@@ -267,11 +318,18 @@ impl Params {
 
     /// These parameters with every mode-dependent default filled in (alpha, d, method,
     /// clean-up) and K set to `k`: what JSON records and provenance files hold.
+    ///
+    /// `d` is the spectral channel count in force (whether or not the mode reads it), and
+    /// for `spectral+sdf` an alpha that was not given stays `None`: each part then uses its
+    /// own mode's default.
     pub fn effective(&self, k: Option<usize>) -> Params {
         Params {
             k: k.or(self.k),
-            d: Some(self.d()),
-            alpha: Some(self.alpha()),
+            d: Some(self.d.unwrap_or(DEFAULT_D).min(self.eigs)),
+            alpha: match self.feature {
+                Feature::SpectralSdf => self.alpha,
+                _ => Some(self.alpha()),
+            },
             method: Some(self.method()),
             cleanup: Some(self.cleanup()),
             ..self.clone()
@@ -282,28 +340,41 @@ impl Params {
     /// [`Params::default`] (mode-dependent defaults name each mode's value); `None` for an
     /// unknown name or one without a default (`seeds`).
     pub fn default_text(name: &str) -> Option<String> {
-        let spectral = Params::default();
-        let sdf = Params {
-            feature: Feature::Sdf,
-            ..Params::default()
-        };
-        let per_mode = |a: String, b: String| {
-            Some(if a == b {
-                a
+        let modes = [Feature::SpectralSdf, Feature::Spectral, Feature::Sdf];
+        // the value in each mode, grouped: "kmeans (dp for sdf)"
+        let per_mode = |v: &dyn Fn(&Params) -> String| {
+            let vals: Vec<(Feature, String)> = modes
+                .iter()
+                .map(|f| {
+                    (
+                        *f,
+                        v(&Params {
+                            feature: *f,
+                            ..Params::default()
+                        }),
+                    )
+                })
+                .collect();
+            let first = &vals[0].1;
+            let others: Vec<String> = vals
+                .iter()
+                .filter(|(_, x)| x != first)
+                .map(|(f, x)| format!("{x} for {}", show(f)))
+                .collect();
+            Some(if others.is_empty() {
+                first.clone()
             } else {
-                format!("{a} for spectral, {b} for sdf")
+                format!("{first} ({})", others.join(", "))
             })
         };
         match name {
             "k" => Some(format!("{DEFAULT_K}; 3 for the embedded mesh")),
-            "d" => Some(format!(
-                "{DEFAULT_D} for spectral (at most --eigs), 1 for sdf"
-            )),
-            "alpha" => per_mode(spectral.alpha().to_string(), sdf.alpha().to_string()),
-            "method" => per_mode(show(&spectral.method()), show(&sdf.method())),
-            "cleanup" => per_mode(show(&spectral.cleanup()), show(&sdf.cleanup())),
+            "d" => Some(format!("{DEFAULT_D} (at most --eigs)")),
+            "alpha" => Some("10 for spectral channels, 1 for the sdf channel".into()),
+            "method" => per_mode(&|p| show(&p.method())),
+            "cleanup" => per_mode(&|p| show(&p.cleanup())),
             "seeds" => None,
-            n => match serde_json::to_value(&spectral).ok()?.get(n)? {
+            n => match serde_json::to_value(Params::default()).ok()?.get(n)? {
                 serde_json::Value::String(s) => Some(s.clone()),
                 serde_json::Value::Number(x) if x.is_f64() => x.as_f64().map(|f| f.to_string()),
                 v @ serde_json::Value::Number(_) => Some(v.to_string()),
@@ -327,6 +398,7 @@ impl Params {
             ("boundary_sigma", self.boundary_sigma),
             ("tol", self.tol),
             ("min_area", self.min_area),
+            ("sdf_weight", self.sdf_weight),
         ] {
             if !v.is_finite() {
                 return bad(format!("{} must be a finite number, got {v}", flag(n)));
@@ -402,6 +474,12 @@ impl Params {
                     flag(n)
                 ));
             }
+        }
+        if !(self.sdf_weight > 0.0 && self.sdf_weight <= 100.0) {
+            return bad(format!(
+                "--sdf-weight must be in (0, 100], got {}",
+                self.sdf_weight
+            ));
         }
         if !(0.0..0.5).contains(&self.min_area) {
             return bad(format!(
@@ -480,12 +558,16 @@ mod tests {
         assert_eq!(Params::default_text("eigs").as_deref(), Some("15"));
         assert_eq!(Params::default_text("scheme").as_deref(), Some("irls"));
         assert_eq!(
-            Params::default_text("alpha").as_deref(),
-            Some("10 for spectral, 1 for sdf")
+            Params::default_text("feature").as_deref(),
+            Some("spectral+sdf")
         );
         assert_eq!(
             Params::default_text("method").as_deref(),
-            Some("kmeans for spectral, dp for sdf")
+            Some("kmeans (dp for sdf)")
+        );
+        assert_eq!(
+            Params::default_text("cleanup").as_deref(),
+            Some("area (k for sdf)")
         );
     }
 
@@ -513,7 +595,7 @@ mod tests {
             (e.k, e.d, e.alpha, e.method, e.cleanup),
             (
                 Some(5),
-                Some(1),
+                Some(8),
                 Some(1.0),
                 Some(Method::Dp),
                 Some(Cleanup::K)

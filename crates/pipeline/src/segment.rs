@@ -58,36 +58,35 @@ pub fn segment(
 ) -> Result<Segmentation> {
     params.validate()?;
     let k = params.k_for(k, fallback.unwrap_or(DEFAULT_K))?;
-    let (done, timings, warnings) = {
+    let (done, f, sdf, timings, warnings) = {
         let mut run = Run::new(cache, &input, params, k);
         if let Some(f) = on_stage {
             run = run.observe(f);
         }
         run.get(Stage::Labels)?;
         let warnings = stages::warnings(&run);
+        let f = stages::shape_function(&run, params)?;
+        let sdf = match run.artifact(Stage::Sdf) {
+            Some(a) => Some(
+                stages::sdf_field(a, artifact::Domain::Vertex, stages::SdfValue::Raw)?
+                    .channel(0)
+                    .to_vec(),
+            ),
+            None => None,
+        };
         let take = |s: Stage| run.artifact(s).cloned();
         let done = (
-            take(Stage::of_feature(params.feature)),
             take(Stage::Curvature),
             take(Stage::Solve),
             take(Stage::Cluster),
             take(Stage::Labels),
         );
-        (done, run.timings().to_vec(), warnings)
+        (done, f, sdf, run.timings().to_vec(), warnings)
     };
     let internal =
         |what: &str| Error::stage(&input.source, "segment", format!("internal: no {what}"));
-    let (Some(feature), h, Some(u), Some(cl), Some(lab)) = done else {
+    let (h, Some(u), Some(cl), Some(lab)) = done else {
         return Err(internal("artifacts"));
-    };
-    let f = stages::feature_channels(&feature, params)?;
-    let sdf = match feature.header.stage.as_str() {
-        "sdf" => Some(
-            stages::sdf_field(&feature, artifact::Domain::Vertex, stages::SdfValue::Raw)?
-                .channel(0)
-                .to_vec(),
-        ),
-        _ => None,
     };
     let (Payload::Labels(vl), Payload::Labels(fl)) = (cl.payload, lab.payload) else {
         return Err(internal("labels"));
@@ -249,6 +248,7 @@ pub fn write_outputs(
             "k": s.k,
             "segments": evaluate::segment_count(&s.face_labels),
             "params": s.params,
+            "alpha_by_part": s.params.alpha_by_part(),
             "timings": s.timings,
             "solver_log": s.solver_log(),
             "warnings": s.warnings,

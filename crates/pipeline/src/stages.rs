@@ -153,12 +153,18 @@ impl Stage {
         }
     }
 
-    /// The shape-function stage of a feature.
+    /// The shape-function stage of a single feature (`spectra` or `sdf`); for
+    /// `spectral+sdf` the spectral one (see [`Stage::of_features`] for all).
     pub fn of_feature(f: Feature) -> Stage {
         match f {
-            Feature::Spectral => Stage::Spectra,
+            Feature::Spectral | Feature::SpectralSdf => Stage::Spectra,
             Feature::Sdf => Stage::Sdf,
         }
+    }
+
+    /// The shape-function stages of a feature, one per part.
+    pub fn of_features(f: Feature) -> Vec<Stage> {
+        f.parts().iter().map(|p| Stage::of_feature(*p)).collect()
     }
 
     /// The stages whose artifacts this stage reads, under parameters `p`.
@@ -168,7 +174,7 @@ impl Stage {
             Stage::Affinity => vec![Stage::Curvature],
             Stage::Spectra => vec![Stage::Affinity],
             Stage::Solve => {
-                let mut v = vec![Stage::of_feature(p.feature)];
+                let mut v = Stage::of_features(p.feature);
                 if p.beta > 0.0 {
                     v.push(Stage::Curvature);
                 }
@@ -197,7 +203,7 @@ impl Stage {
                     "tol",
                     "scheme",
                 ];
-                if p.feature == Feature::Spectral {
+                if p.feature != Feature::Sdf {
                     v.push("d");
                 }
                 match p.scheme {
@@ -208,6 +214,9 @@ impl Stage {
             }
             Stage::Cluster => {
                 let mut v = vec!["k", "method"];
+                if p.feature == Feature::SpectralSdf {
+                    v.push("sdf_weight");
+                }
                 match p.method() {
                     Method::Kmeans => v.extend(["restarts", "seed"]),
                     Method::Seeded => v.push("seeds"),
@@ -562,7 +571,6 @@ impl<'a> Run<'a> {
             Stage::Sdf => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Vertex)?,
             Stage::SdfFaces => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Face)?,
             Stage::Solve => {
-                let feature = self.art(Stage::of_feature(p.feature))?;
                 let h = if p.beta > 0.0 {
                     Some(self.art(Stage::Curvature)?)
                 } else {
@@ -572,7 +580,20 @@ impl<'a> Run<'a> {
                     .graph
                     .as_ref()
                     .ok_or_else(|| Error::stage(&m.source, "solve", "internal: no graph"))?;
-                solve(c, m, g, feature, h, p)?
+                match p.feature {
+                    Feature::SpectralSdf => {
+                        // each part as in its own mode (same keys: cached single-mode u*
+                        // are reused), then stacked with their group in the channel names
+                        let mut parts = Vec::new();
+                        for f in p.feature.parts() {
+                            let pp = p.part(*f);
+                            let feature = self.art(Stage::of_feature(*f))?;
+                            parts.push((*f, solve(c, m, g, feature, h, &pp)?));
+                        }
+                        stack_solves(c, m, &parts)?
+                    }
+                    _ => solve(c, m, g, self.art(Stage::of_feature(p.feature))?, h, p)?,
+                }
             }
             Stage::Cluster => {
                 // why u* may be too flat for K parts, for the error message
@@ -779,11 +800,11 @@ pub fn warnings(run: &Run) -> Vec<String> {
             w.extend(m.warnings.into_iter().map(|x| format!("{src}: {x}")));
         }
         if let Payload::Eigen(e) = &a.payload {
-            if run.params.feature == Feature::Spectral && e.vectors.len() < run.params.d() {
+            let d = run.params.part(Feature::Spectral).d();
+            if run.params.feature != Feature::Sdf && e.vectors.len() < d {
                 w.push(format!(
-                    "{src}: only {} non-trivial eigenvectors available, d = {} requested",
+                    "{src}: only {} non-trivial eigenvectors available, d = {d} requested",
                     e.vectors.len(),
-                    run.params.d()
                 ));
             }
         }
@@ -813,7 +834,8 @@ pub fn warnings(run: &Run) -> Vec<String> {
     w
 }
 
-/// The shape function f (per-vertex channels) from a feature artifact.
+/// The shape function f (per-vertex channels) from a single feature's artifact: the first
+/// `p.d()` eigenvectors of a `spectra` artifact, or the normalised per-vertex SDF.
 ///
 /// # Errors
 /// [`Error::Stage`] when the artifact's kind does not match `p.feature`.
@@ -839,6 +861,22 @@ pub fn feature_channels(feature: &Artifact, p: &Params) -> Result<Vec<Vec<f64>>>
             ),
         )),
     }
+}
+
+/// The whole shape function f of a request whose feature stages ran: every part's
+/// channels ([`feature_channels`]) in order.
+///
+/// # Errors
+/// A feature stage that has not run, or [`feature_channels`]'s.
+pub fn shape_function(run: &Run, p: &Params) -> Result<Vec<Vec<f64>>> {
+    let mut f = Vec::new();
+    for part in p.feature.parts() {
+        f.extend(feature_channels(
+            run.art(Stage::of_feature(*part))?,
+            &p.part(*part),
+        )?);
+    }
+    Ok(f)
 }
 
 /// Adaptive beta factor exp(-(|H| / H90)^2): 1 on flat regions, -> 0 at high-curvature
@@ -892,6 +930,71 @@ fn solve(
     })
 }
 
+/// The `solve` artifact of a combined feature: the parts' u* channels stacked, each named
+/// `GROUP:NAME` (`spectral:u0`, ..., `sdf:u0`), with the parts' logs. Its key is made of the
+/// parts' digests, so it is as cached as they are.
+fn stack_solves(
+    cache: &Cache,
+    m: &MeshInput,
+    parts: &[(Feature, (Artifact, bool))],
+) -> Result<(Artifact, bool)> {
+    let key = key(
+        Stage::Solve,
+        json!({ "stack": parts.iter().map(|(f, _)| show(f)).collect::<Vec<_>>() }),
+        std::iter::once(m.digest.clone())
+            .chain(parts.iter().map(|(_, (a, _))| a.header.digest.clone()))
+            .collect(),
+    );
+    cache.get_or_compute(key, || {
+        let (mut names, mut channels, mut log) = (Vec::new(), Vec::new(), Vec::new());
+        for (f, (a, _)) in parts {
+            let u = field(a, m, "solve")?;
+            for (c, n) in u.names.iter().enumerate() {
+                names.push(format!("{}:{n}", show(f)));
+                channels.push(u.channel(c).to_vec());
+            }
+            log.extend(SolveMeta::of(a)?.log);
+        }
+        Ok((
+            Payload::Field(Field::from_channels(Domain::Vertex, names, &channels)),
+            SolveMeta { log },
+        ))
+    })
+}
+
+/// The channels step 2 clusters: u* itself for a single feature; for a combined one, each
+/// group of channels (by the `GROUP:` prefix of its names) scaled to unit total variance
+/// (the sum over its channels of the per-vertex variance is 1), the `sdf` group then
+/// multiplied by `sqrt(sdf_weight)`, so that its share of every squared distance is
+/// `sdf_weight` times the spectral group's. Why: the groups have different units and channel
+/// counts (8 eigenvectors in [-1, 1] against one SDF in [0, 1]); unit total variance makes
+/// each group weigh the same in k-means' sum of squares whatever its count and scale.
+pub fn cluster_channels(u: &Field, p: &Params) -> Vec<Vec<f64>> {
+    let mut ch = u.channels();
+    if p.feature != Feature::SpectralSdf {
+        return ch;
+    }
+    let group = |name: &str| name.split_once(':').map_or("", |(g, _)| g).to_string();
+    let groups: BTreeSet<String> = u.names.iter().map(|n| group(n)).collect();
+    for g in groups {
+        let idx: Vec<usize> = (0..ch.len()).filter(|&c| group(&u.names[c]) == g).collect();
+        let mut total = 0.0;
+        for &c in &idx {
+            let n = ch[c].len().max(1) as f64;
+            let mean = ch[c].iter().sum::<f64>() / n;
+            total += ch[c].iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n;
+        }
+        let w = if g == "sdf" { p.sdf_weight.sqrt() } else { 1.0 };
+        let scale = if total > 0.0 { w / total.sqrt() } else { w };
+        for &c in &idx {
+            for x in &mut ch[c] {
+                *x *= scale;
+            }
+        }
+    }
+    ch
+}
+
 /// Stage `cluster`: per-vertex labels from u* (step 2); centroids in the metadata.
 fn cluster(
     cache: &Cache,
@@ -902,13 +1005,13 @@ fn cluster(
     why_flat: Option<&str>,
 ) -> Result<(Artifact, bool)> {
     let method = p.method();
-    let key = key(
-        Stage::Cluster,
-        json!({ "k": k, "method": method, "restarts": p.restarts, "seed": p.seed, "seeds": p.seeds }),
-        vec![u.header.digest.clone()],
-    );
+    let mut kp = json!({ "k": k, "method": method, "restarts": p.restarts, "seed": p.seed, "seeds": p.seeds });
+    if p.feature == Feature::SpectralSdf {
+        kp["sdf_weight"] = json!(p.sdf_weight);
+    }
+    let key = key(Stage::Cluster, kp, vec![u.header.digest.clone()]);
     cache.get_or_compute(key, || {
-        let ch = field(u, m, "cluster")?.channels();
+        let ch = cluster_channels(field(u, m, "cluster")?, p);
         let c = match method {
             Method::Kmeans => cluster::kmeans(&ch, k, p.restarts, p.seed),
             Method::Dp => {
@@ -963,7 +1066,7 @@ fn labels(
     );
     cache.get_or_compute(key, || {
         let err = |e: cluster::Error| Error::stage(&m.source, "labels", e);
-        let ch = field(u, m, "labels")?.channels();
+        let ch = cluster_channels(field(u, m, "labels")?, p);
         let Payload::Labels(vl) = &cl.payload else {
             return Err(Error::stage(
                 &m.source,
@@ -1047,7 +1150,10 @@ mod tests {
 
     #[test]
     fn needed_follows_the_graph_and_stops_at_given_stages() {
-        let p = Params::default();
+        let p = Params {
+            feature: Feature::Spectral,
+            ..Params::default()
+        };
         assert_eq!(
             needed(Stage::Labels, &p, &[]),
             vec![
@@ -1082,6 +1188,17 @@ mod tests {
         assert_eq!(
             needed(Stage::Cluster, &p, &[Stage::Solve]),
             vec![Stage::Cluster]
+        );
+        // the combination needs both feature stages, never the per-face SDF
+        assert_eq!(
+            needed(Stage::Solve, &Params::default(), &[]),
+            vec![
+                Stage::Curvature,
+                Stage::Affinity,
+                Stage::Spectra,
+                Stage::Sdf,
+                Stage::Solve
+            ]
         );
     }
 
@@ -1127,7 +1244,10 @@ mod tests {
 
     #[test]
     fn inapplicable_parameters_are_refused_with_the_reason() {
-        let p = Params::default();
+        let p = Params {
+            feature: Feature::Spectral,
+            ..Params::default()
+        };
         let all = needed(Stage::Labels, &p, &[]);
         assert!(check_applicable(&["p", "k", "eigs"], &all, &p, flag).is_ok());
         let e = check_applicable(&["rays"], &all, &p, flag)

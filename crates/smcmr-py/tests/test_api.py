@@ -14,7 +14,7 @@ from conftest import MESH_IDS, humans, uv_sphere
 PARAM_NAMES = {
     "feature", "k", "d", "eigs", "affinity_sigma", "rays", "cone", "ray_backend", "p",
     "alpha", "beta", "boundary_sigma", "tol", "max_iter", "scheme", "outer", "cg_max",
-    "method", "restarts", "seed", "seeds", "cleanup", "min_area",
+    "method", "restarts", "seed", "seeds", "cleanup", "min_area", "sdf_weight",
 }
 
 
@@ -33,7 +33,7 @@ def test_read_mesh_shapes_and_dtypes(bench):
 def test_spectral_segmentation_is_its_stages(bench):
     V, F = bench
     n, m = V.shape[0], F.shape[0]
-    seg = smcmr.segment(V, F, k=4)
+    seg = smcmr.segment(V, F, k=4, feature="spectral")
     assert seg.face_labels.shape == (m,) and seg.face_labels.dtype == np.int64
     assert seg.vertex_labels.shape == (n,) and seg.vertex_labels.dtype == np.int64
     assert seg.f.shape == (n, 8) and seg.u.shape == (n, 8) and seg.f.dtype == np.float64

@@ -17,7 +17,7 @@ def run_cli(binary, *args):
     return r
 
 
-@pytest.mark.parametrize("feature", ["spectral", "sdf"])
+@pytest.mark.parametrize("feature", ["spectral", "sdf", "spectral+sdf"])
 @pytest.mark.parametrize("mesh_id", MESH_IDS)
 def test_face_labels_equal_the_cli(psb, k_mode, smcmr_bin, tmp_path, mesh_id, feature):
     path = psb / "off" / f"{mesh_id}.off"

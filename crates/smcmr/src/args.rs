@@ -282,7 +282,7 @@ fn enum_arg<T: serde::de::DeserializeOwned>(s: &str) -> Result<T, String> {
 /// Flags of the shape-function stages (curvature, affinity, spectra, sdf).
 #[derive(Args, Debug, Default)]
 pub struct FeatureFlags {
-    /// Shape function f: spectral | sdf.
+    /// Shape function f: spectral | sdf | spectral+sdf.
     #[arg(long, value_parser = enum_arg::<Feature>)]
     pub feature: Option<Feature>,
     /// Eigenpairs computed (spectral).
@@ -361,6 +361,9 @@ pub struct ClusterFlags {
     /// Minimum piece area for the clean-up, fraction of the surface area.
     #[arg(long)]
     pub min_area: Option<f64>,
+    /// --feature spectral+sdf: weight of the SDF channel against the spectral ones in step 2 (each group scaled to unit total variance first).
+    #[arg(long)]
+    pub sdf_weight: Option<f64>,
 }
 
 /// Every parameter flag.
@@ -399,7 +402,7 @@ impl SolveFlags {
 impl ClusterFlags {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; restarts, seed, seeds, min_area; k, method, cleanup);
+        lay!(p, set, self; restarts, seed, seeds, min_area, sdf_weight; k, method, cleanup);
     }
 }
 

@@ -8,6 +8,27 @@ use crate::{experiment_cmds, stage_cmds};
 use pipeline::stages::StageDone;
 use pipeline::Cache;
 
+/// Writes one line to stdout. When the reader has gone (`smcmr psb ... | head -1`), the
+/// process ends quietly with status 0 instead of panicking on the broken pipe.
+pub fn out_line(s: &str) {
+    use std::io::Write;
+    if let Err(e) = writeln!(std::io::stdout().lock(), "{s}") {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("smcmr: error: stdout: {e}");
+        std::process::exit(1);
+    }
+}
+
+/// `println!` through [`out_line`].
+macro_rules! out {
+    ($($t:tt)*) => {
+        $crate::cli::out_line(&format!($($t)*))
+    };
+}
+pub(crate) use out;
+
 /// Where messages go: stderr, by verbosity.
 pub struct Log {
     /// `-v` count.

@@ -2,7 +2,7 @@
 //! `evaluate` (one segmentation against its human ones).
 
 use crate::args::{CleanArgs, EvaluateArgs, ManifestArg, PsbArgs, RunArgs};
-use crate::cli::Log;
+use crate::cli::{out, Log};
 use pipeline::manifest::{self, Freshness};
 use pipeline::stages;
 use pipeline::{psb, Cache, Error, Result};
@@ -36,20 +36,26 @@ pub fn evaluate(a: EvaluateArgs) -> Result<()> {
     let s = evaluate::evaluate(&mesh, &seg, &humans).map_err(|e| Error::file(&a.seg, e))?;
     if a.json {
         let rec = serde_json::json!({ "seg": a.seg, "humans": files.len(), "segments": evaluate::segment_count(&seg), "scores": s });
-        println!(
+        out!(
             "{}",
             serde_json::to_string_pretty(&rec).map_err(|e| Error::file(&a.seg, e))?
         );
     } else {
-        println!(
+        out!(
             "{}: {} segments vs {} human segmentations",
             a.seg.display(),
             evaluate::segment_count(&seg),
             files.len()
         );
-        println!(
+        out!(
             "1-RI {:.6}  HD {:.6} (Rm {:.6}, Rf {:.6})  GCE {:.6}  LCE {:.6}  CD {:.6}",
-            s.ri_error, s.hd, s.rm, s.rf, s.gce, s.lce, s.cd
+            s.ri_error,
+            s.hd,
+            s.rm,
+            s.rf,
+            s.gce,
+            s.lce,
+            s.cd
         );
     }
     Ok(())
@@ -116,9 +122,9 @@ fn execute(plan: &manifest::Plan, shard: Option<manifest::Shard>, log: &Log) -> 
     ));
     let s = manifest::run(plan, shard, !log.quiet, &cache, log.on_stage())?;
     for l in &s.overall {
-        println!("{l}");
+        out!("{l}");
     }
-    println!("{} mesh runs in {:.1}s wall", s.rows, s.seconds);
+    out!("{} mesh runs in {:.1}s wall", s.rows, s.seconds);
     log.cache_report(&cache);
     for f in &s.failures {
         eprintln!("smcmr: error: {f}");
@@ -167,9 +173,9 @@ pub fn status(a: ManifestArg) -> Result<()> {
                 }
             }
         };
-        println!("{}\t{}\t{what}", r.variant, r.mesh);
+        out!("{}\t{}\t{what}", r.variant, r.mesh);
     }
-    println!("{fresh} fresh, {stale} stale, {missing} missing");
+    out!("{fresh} fresh, {stale} stale, {missing} missing");
     Ok(())
 }
 
@@ -209,7 +215,7 @@ pub fn clean(a: CleanArgs, log: &Log) -> Result<()> {
 pub fn report(a: ManifestArg) -> Result<()> {
     let plan = load_plan(&a.manifest)?;
     for l in manifest::report(&plan)? {
-        println!("{l}");
+        out!("{l}");
     }
     Ok(())
 }

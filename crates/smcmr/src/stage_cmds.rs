@@ -7,7 +7,7 @@ use crate::args::{
     AffinityArgs, ClusterArgs, ExportArgs, InfoArgs, SdfArgs, SegmentArgs, SolveArgs, SpectraArgs,
     StageIo,
 };
-use crate::cli::Log;
+use crate::cli::{out, Log};
 use artifact::{export, Artifact, Domain, Payload};
 use pipeline::meta::{ChannelLog, SolveMeta, StageMeta};
 use pipeline::params::{Feature, Params};
@@ -259,9 +259,9 @@ pub fn info(a: InfoArgs) -> Result<()> {
     let r = mesh_io::report::report(&m);
     if a.json {
         let text = serde_json::to_string_pretty(&r).map_err(|e| Error::file(&a.mesh, e))?;
-        println!("{text}");
+        out!("{text}");
     } else {
-        println!("{}\n{r}", a.mesh.display());
+        out!("{}\n{r}", a.mesh.display());
     }
     Ok(())
 }

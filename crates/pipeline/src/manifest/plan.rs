@@ -397,7 +397,10 @@ mod tests {
 
     #[test]
     fn unread_parameters_warn_unless_some_variant_reads_them() {
-        let p = plan_of(&format!("{BASE}[params]\nrays = 10\nd = 3\n")).unwrap();
+        let p = plan_of(&format!(
+            "{BASE}[params]\nfeature = \"spectral\"\nrays = 10\nd = 3\n"
+        ))
+        .unwrap();
         assert_eq!(p.warnings.len(), 1, "{:?}", p.warnings);
         assert!(p.warnings[0].contains("[params] rays has no effect here"));
         // a sweep over the feature makes rays apply to one variant: no warning

@@ -201,6 +201,8 @@ fn git_commit() -> String {
 struct VariantRecord {
     name: String,
     params: crate::Params,
+    /// alpha per part (`params.alpha` is null when the parts of spectral+sdf differ)
+    alpha_by_part: std::collections::BTreeMap<String, f64>,
     k: Option<usize>,
 }
 
@@ -226,6 +228,7 @@ fn write_provenance(plan: &Plan, shard: Option<Shard>, seconds: f64) -> Result<(
         "variants": plan.variants.iter().map(|v| VariantRecord {
             name: v.name.clone(),
             params: v.params.effective(v.k),
+            alpha_by_part: v.params.alpha_by_part(),
             k: v.k,
         }).collect::<Vec<_>>(),
         "k": plan.manifest.k,

@@ -112,7 +112,7 @@ class Segmentation:
                 f"feature={self.params.get('feature')!r})")
 
 
-def segment(V: Any, F: Any, k: Optional[int] = None, feature: str = "spectral",
+def segment(V: Any, F: Any, k: Optional[int] = None, feature: Optional[str] = None,
             cache: Optional[PathLike] = None, **params: Any) -> Segmentation:
     """Segments the mesh ``(V, F)`` into ``k`` parts.
 
@@ -124,9 +124,9 @@ def segment(V: Any, F: Any, k: Optional[int] = None, feature: str = "spectral",
         Triangles as vertex indices ``0 .. n-1``.
     k : int, optional
         Number of parts K (1 .. 1000); default 4, as the CLI's ``-k``.
-    feature : {"spectral", "sdf"}
-        The shape function f: eigenvectors of the affinity Laplacian, or the shape
-        diameter function.
+    feature : {"spectral+sdf", "spectral", "sdf"}, optional
+        The shape function f: both (the CLI's default), eigenvectors of the affinity
+        Laplacian, or the shape diameter function. ``None``: the CLI's default.
     cache : str or os.PathLike, optional
         Cache directory for stage artifacts, shared with the CLI's ``--cache`` (same
         keys: a mesh given as arrays and the same mesh read from a file share entries).
@@ -144,7 +144,7 @@ def segment(V: Any, F: Any, k: Optional[int] = None, feature: str = "spectral",
         Bad arrays (naming the argument, its shape and dtype), negative or out-of-range
         indices, non-finite coordinates, bad parameters, or a failing stage.
     """
-    params = dict(params, feature=feature)
+    params = dict(params) if feature is None else dict(params, feature=feature)
     d = _smcmr.segment(_arr(V), _arr(F), k, params, _path(cache))
     return Segmentation(d)
 

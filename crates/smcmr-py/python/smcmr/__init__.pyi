@@ -39,7 +39,7 @@ def segment(
     V: _Floats,
     F: _Ints,
     k: Optional[int] = None,
-    feature: Literal["spectral", "sdf"] = "spectral",
+    feature: Optional[Literal["spectral+sdf", "spectral", "sdf"]] = None,
     cache: Optional[_Path] = None,
     **params: Any,
 ) -> Segmentation:
