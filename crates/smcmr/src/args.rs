@@ -58,6 +58,8 @@ pub enum Cmd {
     Clean(CleanArgs),
     /// Merge the finished rows of a manifest's shards into tables and report.md.
     Report(ManifestArg),
+    /// Browse segmentations in a web page on 127.0.0.1: K slider, feature, method, clean-up, heat maps.
+    View(ViewArgs),
 }
 
 /// `run`.
@@ -207,6 +209,28 @@ pub struct SegmentArgs {
     /// Write only the .seg files (no PLY, VTK, PNG, JSON).
     #[arg(long)]
     pub seg_only: bool,
+    #[command(flatten)]
+    pub params: ParamFlags,
+}
+
+/// `view`.
+#[derive(Args, Debug)]
+pub struct ViewArgs {
+    /// Mesh files (.off, .obj, .ply, .stl), picked on the page by their order here.
+    #[arg(required = true)]
+    pub meshes: Vec<PathBuf>,
+    /// Cache directory for step 1 [default: $XDG_CACHE_HOME/smcmr or ~/.cache/smcmr].
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Port on 127.0.0.1 (default: a free one, printed).
+    #[arg(long)]
+    pub port: Option<u16>,
+    /// Do not open a browser (the address is printed either way).
+    #[arg(long)]
+    pub no_open: bool,
+    /// Largest K of the slider [default: 12].
+    #[arg(long)]
+    pub kmax: Option<usize>,
     #[command(flatten)]
     pub params: ParamFlags,
 }

@@ -4,7 +4,7 @@
 //! [`crate::args`].
 
 use crate::args::{Cli, Cmd};
-use crate::{experiment_cmds, stage_cmds};
+use crate::{experiment_cmds, stage_cmds, view_cmd};
 use pipeline::stages::StageDone;
 use pipeline::Cache;
 
@@ -113,5 +113,6 @@ pub fn run(cli: Cli) -> Result<(), pipeline::Error> {
         Cmd::Status(a) => experiment_cmds::status(a),
         Cmd::Clean(a) => experiment_cmds::clean(a, &log),
         Cmd::Report(a) => experiment_cmds::report(a),
+        Cmd::View(a) => view_cmd::view(a, &log),
     }
 }

@@ -6,6 +6,7 @@ mod args;
 mod cli;
 mod experiment_cmds;
 mod stage_cmds;
+mod view_cmd;
 
 use clap::FromArgMatches;
 use std::process::ExitCode;
