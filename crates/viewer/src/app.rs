@@ -67,7 +67,19 @@ pub struct App {
     extra: Mutex<HashMap<(usize, Stage), Arc<Artifact>>>,
     /// Held while a step-1 stage computes, so two requests never compute one twice.
     computing: Mutex<()>,
+    /// Step-2 results by (mesh, feature, method, clean-up, K).
+    memo: Mutex<HashMap<SegKey, Arc<Segmented>>>,
+    /// Where to send (mesh, feature, method, clean-up, K) to compute the other Ks ahead.
+    prefetch: Mutex<Option<std::sync::mpsc::Sender<SegKey>>>,
+    /// The combinations whose other Ks were sent there.
+    prefetched: Mutex<std::collections::HashSet<(usize, u8, u8, u8)>>,
 }
+
+/// (mesh, feature, method, clean-up, K) of a step-2 result.
+type SegKey = (usize, u8, u8, u8, usize);
+
+/// The most step-2 results kept in memory (each holds a label per vertex and per face).
+const MEMO_LIMIT: usize = 512;
 
 /// A refused or failed request: status and one line.
 type Answer<T> = Result<T, (u16, String)>;
@@ -178,6 +190,64 @@ impl App {
             step1: Mutex::default(),
             extra: Mutex::default(),
             computing: Mutex::new(()),
+            memo: Mutex::default(),
+            prefetch: Mutex::new(None),
+            prefetched: Mutex::default(),
+        })
+    }
+
+    /// Computes step 2 for every K of a combination ahead of the slider, on its own thread
+    /// (one after the other, nearest K first), after the first request of that
+    /// combination: K changes then answer from memory.
+    pub fn start_prefetch(self: &Arc<Self>) {
+        let (tx, rx) = std::sync::mpsc::channel::<SegKey>();
+        if let Ok(mut p) = self.prefetch.lock() {
+            *p = Some(tx);
+        }
+        let weak = Arc::downgrade(self);
+        let _ = std::thread::Builder::new()
+            .name("smcmr-view-prefetch".into())
+            .spawn(move || {
+                while let Ok((i, f, m, c, k0)) = rx.recv() {
+                    let Some(app) = weak.upgrade() else { return };
+                    let mut ks: Vec<usize> = (2..=app.cfg.kmax).filter(|&k| k != k0).collect();
+                    ks.sort_by_key(|&k| k.abs_diff(k0));
+                    for k in ks {
+                        let _ = app.segment_memo((i, f, m, c, k));
+                    }
+                }
+            });
+    }
+
+    fn from_key(key: SegKey) -> (Feature, Method, Cleanup) {
+        let f = [Feature::Spectral, Feature::Sdf][usize::from(key.1)];
+        let m = [Method::Kmeans, Method::Dp, Method::Seeded][usize::from(key.2)];
+        let c = [Cleanup::None, Cleanup::Area, Cleanup::K][usize::from(key.3)];
+        (f, m, c)
+    }
+
+    /// Step 2 from memory, else computed and remembered; with whether it was remembered.
+    fn segment_memo(&self, key: SegKey) -> pipeline::Result<(Arc<Segmented>, bool)> {
+        if let Some(s) = self.memo.lock().ok().and_then(|m| m.get(&key).cloned()) {
+            return Ok((s, true));
+        }
+        let (f, m, c) = App::from_key(key);
+        let s = Arc::new(self.segment(key.0, f, m, c, key.4)?);
+        if let Ok(mut memo) = self.memo.lock() {
+            if memo.len() >= MEMO_LIMIT {
+                memo.clear();
+            }
+            memo.insert(key, s.clone());
+        }
+        Ok((s, false))
+    }
+
+    /// How many Ks of this combination are in memory.
+    fn remembered(&self, key: SegKey) -> usize {
+        self.memo.lock().map_or(0, |m| {
+            (2..=self.cfg.kmax)
+                .filter(|&k| m.contains_key(&(key.0, key.1, key.2, key.3, k)))
+                .count()
         })
     }
 
@@ -374,8 +444,8 @@ impl App {
             }
             "/api/segment" => {
                 let t = Instant::now();
-                let s = self.segment_q(q)?;
-                Ok(self.segment_blob(q, &s, t))
+                let (s, hit, key) = self.segment_q(q)?;
+                Ok(self.segment_blob(q, &s, t, hit, self.remembered(key)))
             }
             "/api/field" => self.field(q),
             _ => self.download(q),
@@ -395,7 +465,7 @@ impl App {
         parse_enum("feature", &q["feature"], &["spectral", "sdf"])
     }
 
-    fn segment_q(&self, q: &BTreeMap<String, String>) -> Answer<Segmented> {
+    fn segment_q(&self, q: &BTreeMap<String, String>) -> Answer<(Arc<Segmented>, bool, SegKey)> {
         let i = self.mesh_index(q)?;
         let feature = self.feature(q)?;
         let method = parse_enum("method", &q["method"], &["kmeans", "dp"])?;
@@ -408,8 +478,17 @@ impl App {
         };
         // step 1 failing is the server's problem; step 2 failing is the parameters'
         self.step1(i, feature).map_err(failed)?;
-        self.segment(i, feature, method, cleanup, k)
-            .map_err(|e| (400, e.to_string()))
+        let (method, cleanup): (Method, Cleanup) = (method, cleanup);
+        let key = (i, feature as u8, method as u8, cleanup as u8, k);
+        let (s, hit) = self.segment_memo(key).map_err(|e| (400, e.to_string()))?;
+        let combo = (key.0, key.1, key.2, key.3);
+        let first = self.prefetched.lock().is_ok_and(|mut p| p.insert(combo));
+        if first {
+            if let Some(tx) = self.prefetch.lock().ok().and_then(|p| p.clone()) {
+                let _ = tx.send(key);
+            }
+        }
+        Ok((s, hit, key))
     }
 
     fn meta(&self) -> Response {
@@ -517,7 +596,14 @@ impl App {
         ))
     }
 
-    fn segment_blob(&self, q: &BTreeMap<String, String>, s: &Segmented, t: Instant) -> Response {
+    fn segment_blob(
+        &self,
+        q: &BTreeMap<String, String>,
+        s: &Segmented,
+        t: Instant,
+        remembered: bool,
+        ks_in_memory: usize,
+    ) -> Response {
         let i = self.mesh_index(q).unwrap_or(0);
         let m = &self.cfg.meshes[i].mesh;
         let nparts = s.tri_labels.iter().max().map_or(1, |&x| x as usize + 1);
@@ -543,6 +629,8 @@ impl App {
             "legend": legend,
             "warnings": s.warnings,
             "server_ms": t.elapsed().as_secs_f64() * 1e3,
+            "from_memory": remembered,
+            "ks_in_memory": ks_in_memory,
         }))
         .unwrap_or_default();
         let len = j.len() as u32;
@@ -565,7 +653,7 @@ impl App {
         if !["seg", "ply", "vtp"].contains(&format) {
             return bad(format!("unknown format '{format}' (known: seg, ply, vtp)"));
         }
-        let s = self.segment_q(q)?;
+        let (s, _, _) = self.segment_q(q)?;
         let i = self.mesh_index(q)?;
         let input = &self.cfg.meshes[i];
         let nparts = s.tri_labels.iter().max().map_or(1, |&x| x as usize + 1);

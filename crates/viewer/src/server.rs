@@ -46,9 +46,11 @@ impl Server {
     /// The port is taken (or not allowed).
     pub fn bind(app: App, port: u16) -> io::Result<Server> {
         let listener = TcpListener::bind((Ipv4Addr::LOCALHOST, port))?;
+        let app = Arc::new(app);
+        app.start_prefetch();
         Ok(Server {
             listener,
-            app: Arc::new(app),
+            app,
             stop: Arc::new(AtomicBool::new(false)),
         })
     }
