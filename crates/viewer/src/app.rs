@@ -634,7 +634,7 @@ impl App {
         }))
         .unwrap_or_default();
         let len = j.len() as u32;
-        while !j.len().is_multiple_of(4) {
+        while j.len() & 3 != 0 {
             j.push(b' ');
         }
         let mut b = Vec::with_capacity(4 + j.len() + 2 * s.tri_labels.len());
