@@ -43,6 +43,7 @@ fn over_long_varint_is_rejected_and_canonical_bytes_round_trip() {
         params: serde_json::json!({}),
         inputs: vec![],
         meta: serde_json::json!({}),
+        key: String::new(),
     };
     let a = artifact::Artifact::new(prov, labels).unwrap();
     let good = a.to_bytes().unwrap();

@@ -24,15 +24,19 @@ fn default_cache() -> Option<PathBuf> {
 pub fn view(a: ViewArgs, log: &Log) -> Result<()> {
     let (p, set) = a.params.apply();
     // the page switches features, so a flag must apply under one of them
-    let other = Params {
-        feature: match p.feature {
-            Feature::Spectral => Feature::Sdf,
-            Feature::Sdf => Feature::Spectral,
-        },
-        ..p.clone()
-    };
     if let Err(e) = stages::check_segmentation_flags(&p, &set) {
-        stages::check_segmentation_flags(&other, &set).map_err(|_| e)?;
+        let applies = [Feature::SpectralSdf, Feature::Spectral, Feature::Sdf]
+            .into_iter()
+            .any(|f| {
+                let other = Params {
+                    feature: f,
+                    ..p.clone()
+                };
+                stages::check_segmentation_flags(&other, &set).is_ok()
+            });
+        if !applies {
+            return Err(e);
+        }
     }
     let dir = a.cache.or_else(default_cache);
     let cache = Cache::new(dir.as_deref())?;
@@ -64,6 +68,7 @@ pub fn view(a: ViewArgs, log: &Log) -> Result<()> {
             match p.feature {
                 Feature::Spectral => "spectral",
                 Feature::Sdf => "sdf",
+                Feature::SpectralSdf => "spectral+sdf",
             }
         ));
         let (s, computed) = app.step1(i, p.feature)?;

@@ -55,7 +55,12 @@ pub struct Config {
 
 /// Step 1 of one mesh under one feature, kept in memory.
 struct Step1 {
+    /// The (first) shape-function stage's artifact.
     feature: Artifact,
+    /// The whole shape function f (both parts for spectral+sdf).
+    f: Vec<Vec<f64>>,
+    /// The raw per-vertex SDF, when the feature has it.
+    sdf: Option<Vec<f64>>,
     u: Artifact,
 }
 
@@ -220,7 +225,7 @@ impl App {
     }
 
     fn from_key(key: SegKey) -> (Feature, Method, Cleanup) {
-        let f = [Feature::Spectral, Feature::Sdf][usize::from(key.1)];
+        let f = [Feature::Spectral, Feature::Sdf, Feature::SpectralSdf][usize::from(key.1)];
         let m = [Method::Kmeans, Method::Dp, Method::Seeded][usize::from(key.2)];
         let c = [Cleanup::None, Cleanup::Area, Cleanup::K][usize::from(key.3)];
         (f, m, c)
@@ -305,11 +310,21 @@ impl App {
         run.get(Stage::Solve)?;
         let internal =
             || pipeline::Error::stage(&self.cfg.meshes[i].source, "view", "internal: no artifact");
+        let sdf = match run.artifact(Stage::Sdf) {
+            Some(a) => Some(
+                stages::sdf_field(a, Domain::Vertex, SdfValue::Raw)?
+                    .channel(0)
+                    .to_vec(),
+            ),
+            None => None,
+        };
         let s = Arc::new(Step1 {
             feature: run
                 .artifact(Stage::of_feature(feature))
                 .cloned()
                 .ok_or_else(internal)?,
+            f: stages::shape_function(&run, &p)?,
+            sdf,
             u: run.artifact(Stage::Solve).cloned().ok_or_else(internal)?,
         });
         if let Ok(mut m) = self.step1.lock() {
@@ -462,7 +477,11 @@ impl App {
     }
 
     fn feature(&self, q: &BTreeMap<String, String>) -> Answer<Feature> {
-        parse_enum("feature", &q["feature"], &["spectral", "sdf"])
+        parse_enum(
+            "feature",
+            &q["feature"],
+            &["spectral+sdf", "spectral", "sdf"],
+        )
     }
 
     fn segment_q(&self, q: &BTreeMap<String, String>) -> Answer<(Arc<Segmented>, bool, SegKey)> {
@@ -493,13 +512,14 @@ impl App {
 
     fn meta(&self) -> Response {
         let defaults: serde_json::Map<String, serde_json::Value> =
-            [Feature::Spectral, Feature::Sdf]
+            [Feature::SpectralSdf, Feature::Spectral, Feature::Sdf]
                 .into_iter()
                 .map(|f| {
                     let p = self.params(f, self.k0, None, None);
                     let name = match f {
                         Feature::Spectral => "spectral",
                         Feature::Sdf => "sdf",
+                        Feature::SpectralSdf => "spectral+sdf",
                     };
                     (
                         name.to_string(),
@@ -517,7 +537,7 @@ impl App {
             "kmax": self.cfg.kmax,
             "k": self.k0,
             "feature": self.cfg.params.feature,
-            "features": ["spectral", "sdf"],
+            "features": ["spectral+sdf", "spectral", "sdf"],
             "methods": ["kmeans", "dp"],
             "cleanups": ["none", "area", "k"],
             "fields": FIELDS,
@@ -542,9 +562,7 @@ impl App {
             Payload::Field(f) => f.d(),
             _ => 0,
         };
-        let f = stages::feature_channels(&s1.feature, &self.params(feature, 2, None, None))
-            .map_err(failed)?
-            .len();
+        let f = s1.f.len();
         Ok(json!({ "f": f, "u": u, "sdf": 1, "H": 1 }))
     }
 
@@ -561,8 +579,7 @@ impl App {
             "f" | "u" => {
                 let (s1, _, _) = self.step1_arc(i, feature).map_err(failed)?;
                 if name == "f" {
-                    stages::feature_channels(&s1.feature, &self.params(feature, 2, None, None))
-                        .map_err(failed)?
+                    s1.f.clone()
                 } else {
                     match &s1.u.payload {
                         Payload::Field(f) => f.channels(),
@@ -690,7 +707,7 @@ impl App {
         use mesh_io::vtp::{VtpArray, VtpValues};
         let feature = s.params.feature;
         let (s1, _, _) = self.step1_arc(i, feature).map_err(failed)?;
-        let f = stages::feature_channels(&s1.feature, &s.params).map_err(failed)?;
+        let f = s1.f.clone();
         let Payload::Field(u) = &s1.u.payload else {
             return Err((500, "internal: u payload".into()));
         };
@@ -702,18 +719,12 @@ impl App {
         let to_i32 = |l: &[u32]| l.iter().map(|&x| x as i32).collect::<Vec<i32>>();
         let (tl, vl) = (to_i32(&s.tri_labels), to_i32(&s.vertex_labels));
         let h = match feature {
-            Feature::Spectral => Some(self.extra(i, Stage::Curvature).map_err(failed)?),
+            Feature::Spectral | Feature::SpectralSdf => {
+                Some(self.extra(i, Stage::Curvature).map_err(failed)?)
+            }
             Feature::Sdf => None,
         };
-        let sdf = match feature {
-            Feature::Sdf => Some(
-                stages::sdf_field(&s1.feature, Domain::Vertex, SdfValue::Raw)
-                    .map_err(failed)?
-                    .channel(0)
-                    .to_vec(),
-            ),
-            Feature::Spectral => None,
-        };
+        let sdf = s1.sdf.clone();
         let f64s = |name, components, values| VtpArray {
             name,
             values: VtpValues::Float64 { components, values },

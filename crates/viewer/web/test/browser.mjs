@@ -153,7 +153,8 @@ const browser = await chromium.launchPersistentContext(userData, {
 const procs = [];
 try {
   // ---- the fixture: safety, K slider, screenshot colours, feature switch, heat map ----
-  const fx = await startView([env.FIXTURE]);
+  // the fixture in spectral mode with clean-up k: its part count follows K exactly
+  const fx = await startView([env.FIXTURE, '--feature', 'spectral', '--cleanup', 'k']);
   procs.push(fx.proc);
   const base = new URL(fx.url);
   const tok = base.searchParams.get('t');
@@ -213,8 +214,10 @@ try {
     // the server computes the other Ks ahead after the first request; wait for it
     const st = await p.evaluate(() => ({ ...window.smcmrState }));
     const u = new URL(big.url);
-    const seg = `${u.origin}/api/segment?t=${u.searchParams.get('t')}&mesh=0&feature=${st.feature}` +
-      `&method=${st.method}&cleanup=${st.cleanup}&k=${st.k}`;
+    const seg = `${u.origin}/api/segment?` + new URLSearchParams({
+      t: u.searchParams.get('t'), mesh: 0, feature: st.feature, method: st.method,
+      cleanup: st.cleanup, k: st.k,
+    });
     const t1 = Date.now();
     for (;;) {
       const b = await (await fetch(seg)).arrayBuffer();
