@@ -30,9 +30,12 @@ idlist=$(paste -sd, "$IDS")
 t2=$(now)
 "$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature sdf -o "$OUT/sdf" > "$OUT/sdf.txt"
 t3=$(now)
-python3 - "$t0" "$t1" "$t2" "$t3" "$OUT" <<'PY'
+# the default mode, from scratch (no cache shared with the two runs above)
+"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" -o "$OUT/default" > "$OUT/default.txt"
+t4=$(now)
+python3 - "$t0" "$t1" "$t2" "$t3" "$t4" "$OUT" <<'PY'
 import sys, glob
-t0, t1, t2, t3 = map(float, sys.argv[1:5]); out = sys.argv[5]
+t0, t1, t2, t3, t4 = map(float, sys.argv[1:6]); out = sys.argv[6]
 cpu = 0.0
 for f in glob.glob(out + "/cgal/logs/*.out"):
     parts = open(f).read().split()
@@ -40,7 +43,7 @@ for f in glob.glob(out + "/cgal/logs/*.out"):
         cpu += float(parts[2]) + float(parts[3]) + sum(float(x) for x in parts[4].split(","))
 cgal = t1 - t0
 print(f"CGAL: {cgal:.1f} s wall on the cores given ({cpu:.1f} s CPU summed)")
-for name, a, b in (("spectral", t1, t2), ("sdf", t2, t3)):
+for name, a, b in (("spectral", t1, t2), ("sdf", t2, t3), ("default", t3, t4)):
     print(f"smcmr {name}: {b - a:.1f} s wall; CGAL wall / ours = {cgal / (b - a):.2f}x; CGAL CPU sum / our wall = {cpu / (b - a):.2f}x")
     print("   ", open(f"{out}/{name}.txt").read().strip())
 PY
