@@ -230,7 +230,22 @@ impl<'a> Writer<'a> {
 /// writers' tests.
 #[cfg(test)]
 pub(crate) mod test_reader {
+    use crate::Mesh;
     use std::collections::HashMap;
+
+    /// Two triangles of a non-planar quad: the test mesh of both VTK XML writers.
+    pub(crate) fn quad() -> Mesh {
+        Mesh::from_triangles(
+            vec![
+                [0.0, 0.0, 0.0],
+                [1.5, 0.0, 0.0],
+                [1.5, 1.0, 0.1],
+                [0.0, 1.0, -0.25],
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+        )
+        .unwrap()
+    }
 
     /// A decoded array: type, components and raw little-endian bytes.
     #[derive(Debug)]

@@ -64,20 +64,7 @@ pub fn to_bytes(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::vtk_xml::test_reader::{attr, decode, f64s, i32s, i64s};
-
-    fn quad() -> Mesh {
-        Mesh::from_triangles(
-            vec![
-                [0.0, 0.0, 0.0],
-                [1.5, 0.0, 0.0],
-                [1.5, 1.0, 0.1],
-                [0.0, 1.0, -0.25],
-            ],
-            vec![[0, 1, 2], [0, 2, 3]],
-        )
-        .unwrap()
-    }
+    use crate::vtk_xml::test_reader::{attr, decode, f64s, i32s, i64s, quad};
 
     #[test]
     fn header_cells_and_labels_round_trip_exactly() {
