@@ -93,7 +93,7 @@ def test_default_k_is_four(bench):
 
 def test_parameters_reach_the_pipeline(bench):
     V, F = bench
-    seg = smcmr.segment(V, F, k=3, d=4, p=0.7, cleanup="none", scheme="exact")
+    seg = smcmr.segment(V, F, k=3, feature="spectral", d=4, p=0.7, cleanup="none", scheme="exact")
     assert (seg.params["d"], seg.params["p"], seg.params["cleanup"], seg.params["scheme"]) == (4, 0.7, "none", "exact")
     assert seg.u.shape[1] == 4
     # cleanup none: the faces carry raw clusters, at most k of them

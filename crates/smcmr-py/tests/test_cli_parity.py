@@ -57,12 +57,13 @@ def test_cache_directory_is_shared_with_the_cli(psb, smcmr_bin, tmp_path):
         pytest.skip(f"{smcmr_bin} keys its cache by file bytes, not by geometry (pre-refactor CLI)")
 
     cache = tmp_path / "cache"
-    seg = smcmr.segment(V, F, k=5, cache=cache)
+    seg = smcmr.segment(V, F, k=5, feature="spectral", cache=cache)
     entries = sorted(p.name for p in cache.iterdir())
     # curvature, affinity, spectra, solve, cluster, labels
     assert len(entries) == 6, entries
     # the CLI finds every entry: it computes nothing and adds no file
-    r = run_cli(smcmr_bin, "segment", path, "-k", 5, "--seg-only", "-v", "--cache", cache, "-o", tmp_path / "out")
+    r = run_cli(smcmr_bin, "segment", path, "-k", 5, "--feature", "spectral", "--seg-only", "-v",
+                "--cache", cache, "-o", tmp_path / "out")
     assert sorted(p.name for p in cache.iterdir()) == entries, r.stderr
     assert np.array_equal(read_seg(tmp_path / "out" / f"{MESH_IDS[0]}.seg"), seg.face_labels)
 
@@ -70,11 +71,11 @@ def test_cache_directory_is_shared_with_the_cli(psb, smcmr_bin, tmp_path):
 def test_a_new_k_reuses_step_1_from_the_cache(psb, tmp_path):
     V, F = smcmr.read_mesh(psb / "off" / f"{MESH_IDS[0]}.off")
     cache = tmp_path / "cache"
-    a = smcmr.segment(V, F, k=4, cache=cache)
+    a = smcmr.segment(V, F, k=4, feature="spectral", cache=cache)
     first = set(p.name for p in cache.iterdir())
-    b = smcmr.segment(V, F, k=6, cache=cache)
+    b = smcmr.segment(V, F, k=6, feature="spectral", cache=cache)
     added = set(p.name for p in cache.iterdir()) - first
     assert len(first) == 6 and len(added) == 2, (first, added)  # only cluster and labels
     assert np.array_equal(a.u, b.u)
     # and the cached run gives what an uncached one gives
-    assert np.array_equal(smcmr.segment(V, F, k=6).face_labels, b.face_labels)
+    assert np.array_equal(smcmr.segment(V, F, k=6, feature="spectral").face_labels, b.face_labels)
