@@ -530,7 +530,7 @@ impl Params {
 }
 
 /// A value as manifests and flags spell it (`kmeans`, `0.8`).
-fn show<T: Serialize>(v: &T) -> String {
+pub(crate) fn show<T: Serialize>(v: &T) -> String {
     match serde_json::to_value(v) {
         Ok(serde_json::Value::String(s)) => s,
         Ok(v) => v.to_string(),

@@ -134,6 +134,68 @@ impl Default for Outputs {
     }
 }
 
+/// What the VTK files of a segmentation hold: f, u*, H and the raw SDF as Float64 point
+/// arrays (when present), the labels as Int32 point (`vertex_labels`) and cell
+/// (`tri_labels`, one per triangle) arrays named `label`.
+pub struct VtkArrays<'a> {
+    /// The shape function, d channels of n values.
+    pub f: &'a [Vec<f64>],
+    /// u*.
+    pub u: &'a artifact::Field,
+    /// Mean curvature per vertex, when computed.
+    pub h: Option<&'a [f64]>,
+    /// The raw per-vertex SDF (mesh units), when computed.
+    pub sdf: Option<&'a [f64]>,
+    /// Per-vertex cluster labels.
+    pub vertex_labels: &'a [u32],
+    /// Per-triangle labels.
+    pub tri_labels: &'a [u32],
+}
+
+/// The `.vtp` (PolyData: ParaView, pyvista) and `.vtu` (UnstructuredGrid: meshio) bytes of
+/// one segmentation, the same arrays in both.
+///
+/// # Errors
+/// A label over `i32::MAX`, or arrays of the wrong length ([`mesh_io::MeshError`]).
+pub fn vtk_files(mesh: &mesh_io::Mesh, a: &VtkArrays) -> Result<(Vec<u8>, Vec<u8>)> {
+    use mesh_io::vtp::{VtpArray, VtpValues};
+    let to_i32 = |l: &[u32]| -> Result<Vec<i32>> {
+        l.iter()
+            .map(|&x| {
+                i32::try_from(x).map_err(|_| Error::Param(format!("label {x} exceeds Int32")))
+            })
+            .collect()
+    };
+    let (fv, uv) = (interleave(a.f), interleave(&a.u.channels()));
+    let (tl, vl) = (to_i32(a.tri_labels)?, to_i32(a.vertex_labels)?);
+    let f64s = |name, components, values| VtpArray {
+        name,
+        values: VtpValues::Float64 { components, values },
+    };
+    let mut pd = vec![
+        f64s("f", a.f.len(), &fv[..]),
+        f64s("u", a.u.d(), &uv[..]),
+        VtpArray {
+            name: "label",
+            values: VtpValues::Int32(&vl),
+        },
+    ];
+    if let Some(h) = a.h {
+        pd.push(f64s("H", 1, h));
+    }
+    if let Some(sdf) = a.sdf {
+        pd.push(f64s("sdf", 1, sdf));
+    }
+    let cd = [VtpArray {
+        name: "label",
+        values: VtpValues::Int32(&tl),
+    }];
+    Ok((
+        mesh_io::vtp::to_bytes(mesh, &pd, &cd)?,
+        mesh_io::vtu::to_bytes(mesh, &pd, &cd)?,
+    ))
+}
+
 /// Channels as one interleaved row-major array (n x d).
 fn interleave(ch: &[Vec<f64>]) -> Vec<f64> {
     let n = ch.first().map_or(0, Vec::len);
@@ -154,7 +216,6 @@ pub fn write_outputs(
     extra: serde_json::Value,
 ) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::file(dir, e))?;
-    mesh_io::remove_stale_temporaries(dir);
     let name = &s.input.name;
     let mesh = &s.input.mesh;
     let internal = |e: String| Error::stage(&s.input.source, "outputs", e);
@@ -188,40 +249,21 @@ pub fn write_outputs(
         let Payload::Field(u) = &s.u.payload else {
             return Err(internal("internal: u payload".into()));
         };
-        let (fv, uv) = (interleave(&s.f), interleave(&u.channels()));
-        let to_i32 = |l: &[u32]| -> Result<Vec<i32>> {
-            l.iter()
-                .map(|&x| {
-                    i32::try_from(x).map_err(|_| internal(format!("label {x} exceeds Int32")))
-                })
-                .collect()
+        let h = match s.h.as_ref().map(|a| &a.payload) {
+            Some(Payload::Field(h)) => Some(h.channel(0)),
+            _ => None,
         };
-        let (tl, vl) = (to_i32(&tri_labels)?, to_i32(&s.vertex_labels)?);
-        use mesh_io::vtp::{VtpArray, VtpValues};
-        let f64s = |name, components, values| VtpArray {
-            name,
-            values: VtpValues::Float64 { components, values },
+        let arrays = VtkArrays {
+            f: &s.f,
+            u,
+            h,
+            sdf: s.sdf.as_deref(),
+            vertex_labels: &s.vertex_labels,
+            tri_labels: &tri_labels,
         };
-        let mut pd = vec![
-            f64s("f", s.f.len(), &fv[..]),
-            f64s("u", u.d(), &uv[..]),
-            VtpArray {
-                name: "label",
-                values: VtpValues::Int32(&vl),
-            },
-        ];
-        if let Some(Payload::Field(h)) = s.h.as_ref().map(|a| &a.payload) {
-            pd.push(f64s("H", 1, h.channel(0)));
-        }
-        if let Some(sdf) = &s.sdf {
-            pd.push(f64s("sdf", 1, sdf));
-        }
-        let cd = [VtpArray {
-            name: "label",
-            values: VtpValues::Int32(&tl),
-        }];
-        add("vtp", mesh_io::vtp::to_bytes(mesh, &pd, &cd)?);
-        add("vtu", mesh_io::vtu::to_bytes(mesh, &pd, &cd)?);
+        let (vtp, vtu) = vtk_files(mesh, &arrays).map_err(|e| internal(e.to_string()))?;
+        add("vtp", vtp);
+        add("vtu", vtu);
         let mtl = format!("{name}.mtl");
         let obj = mesh_io::obj::to_parts(mesh, &tri_labels, Some((&mtl, &pal)))?;
         add("obj", obj.obj.into_bytes());

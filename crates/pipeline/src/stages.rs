@@ -16,7 +16,7 @@
 use crate::cache::{Cache, StageKey};
 use crate::error::{Error, Result};
 use crate::meta::{ClusterMeta, LabelsMeta, NoMeta, SdfMeta, SolveMeta, SpectraMeta, StageMeta};
-use crate::params::{flag, Cleanup, Feature, Method, Params, RayBackend};
+use crate::params::{flag, show, Cleanup, Feature, Method, Params, RayBackend};
 use artifact::{Artifact, Domain, Eigen, Field, Labels, Payload, Sparse};
 use mesh_io::{Mesh, VertexGraph};
 use serde_json::json;
@@ -325,14 +325,6 @@ pub fn check_segmentation_flags(p: &Params, set: &[&str]) -> Result<()> {
     check_applicable(set, &needed(Stage::Labels, p, &[]), p, flag)
 }
 
-fn show<T: serde::Serialize>(v: &T) -> String {
-    match serde_json::to_value(v) {
-        Ok(serde_json::Value::String(s)) => s,
-        Ok(v) => v.to_string(),
-        Err(_) => String::new(),
-    }
-}
-
 /// Which SDF value of the `sdf` artifact: raw (mesh units) or normalised to [0, 1].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SdfValue {
@@ -522,17 +514,16 @@ impl<'a> Run<'a> {
 
     /// The vertex graph (computed once, timed as `graph`).
     pub fn graph(&mut self) -> &VertexGraph {
-        if self.graph.is_none() {
+        let (mesh, timings) = (&self.mesh.mesh, &mut self.timings);
+        self.graph.get_or_insert_with(|| {
             let t = Instant::now();
-            let g = VertexGraph::new(&self.mesh.mesh);
-            self.timings.push(Timing {
+            let g = VertexGraph::new(mesh);
+            timings.push(Timing {
                 stage: "graph".into(),
                 seconds: t.elapsed().as_secs_f64(),
             });
-            self.graph = Some(g);
-        }
-        self.graph
-            .get_or_insert_with(|| VertexGraph::new(&self.mesh.mesh))
+            g
+        })
     }
 
     fn record(&mut self, stage: Stage, art: Artifact, cached: bool, t: Instant) {

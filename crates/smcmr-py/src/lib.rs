@@ -5,7 +5,7 @@
 //! the pipeline's one-line message; a panic inside the computation is caught and also
 //! reported as a `ValueError` instead of unwinding into the interpreter.
 
-use artifact::{Domain, Payload};
+use artifact::{Artifact, Domain, Payload};
 use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
@@ -410,10 +410,10 @@ fn run_stage(
     p: &Params,
     stage: Stage,
     cache: &Cache,
-) -> PyResult<(Payload, Vec<String>)> {
+) -> PyResult<(Artifact, Vec<String>)> {
     compute(py, || {
         let mut run = Run::new(cache, input, p, pipeline::params::DEFAULT_K);
-        let payload = run.get(stage)?.payload.clone();
+        let payload = run.get(stage)?.clone();
         let mut w = stages::warnings(&run);
         w.extend(cache_warnings(cache));
         Ok::<_, pipeline::Error>((payload, w))
@@ -432,8 +432,8 @@ fn py_curvature<'py>(
 ) -> PyResult<Bound<'py, PyArray1<f64>>> {
     let input = mesh_from(v, f)?;
     let cache = cache_from(cache)?;
-    let (pl, _) = run_stage(py, &input, &Params::default(), Stage::Curvature, &cache)?;
-    match pl {
+    let (a, _) = run_stage(py, &input, &Params::default(), Stage::Curvature, &cache)?;
+    match a.payload {
         Payload::Field(h) => Ok(h.channel(0).to_vec().into_pyarray(py)),
         other => Err(value_error(format!(
             "internal: curvature is a {} artifact",
@@ -467,8 +467,8 @@ fn py_spectra<'py>(
     };
     p.validate().map_err(value_error)?;
     let cache = cache_from(cache)?;
-    let (pl, w) = run_stage(py, &input, &p, Stage::Spectra, &cache)?;
-    match pl {
+    let (a, w) = run_stage(py, &input, &p, Stage::Spectra, &cache)?;
+    match a.payload {
         Payload::Eigen(e) => Ok((
             e.values.into_pyarray(py),
             channels_to_array(py, input.mesh.n_vertices(), &e.vectors),
@@ -516,24 +516,13 @@ fn py_sdf<'py>(
     // the per-vertex (stage sdf) and per-face (stage sdf_faces) fields
     let (pv, wv) = run_stage(py, &input, &p, Stage::Sdf, &cache)?;
     let (pf, wf) = run_stage(py, &input, &p, Stage::SdfFaces, &cache)?;
-    let pick = |pl: Payload, domain: Domain| -> PyResult<Vec<f64>> {
-        let Payload::Fields(fs) = pl else {
-            return Err(value_error("internal: sdf is not a fields artifact"));
-        };
-        let want = match value {
-            SdfValue::Normalized => "sdf",
-            SdfValue::Raw => "sdf_raw",
-        };
-        fs.iter()
-            .find(|f| f.domain == domain && f.names.first().map(String::as_str) == Some(want))
-            .map(|f| f.channel(0).to_vec())
-            .ok_or_else(|| {
-                value_error(format!(
-                    "internal: sdf artifact has no {domain:?} {want} field"
-                ))
-            })
+    let pick = |a: &Artifact, domain: Domain| -> PyResult<Vec<f64>> {
+        Ok(stages::sdf_field(a, domain, value)
+            .map_err(value_error)?
+            .channel(0)
+            .to_vec())
     };
-    let (pv, pf) = (pick(pv, Domain::Vertex)?, pick(pf, Domain::Face)?);
+    let (pv, pf) = (pick(&pv, Domain::Vertex)?, pick(&pf, Domain::Face)?);
     let mut w = wv;
     w.extend(wf.into_iter().filter(|x| x.contains("faces")));
     Ok((pv.into_pyarray(py), pf.into_pyarray(py), w))

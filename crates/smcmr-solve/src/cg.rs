@@ -21,12 +21,7 @@ pub(crate) fn pcg(
     rtol: f64,
 ) -> (usize, f64) {
     let n = m.n();
-    let off = &m.graph.offsets;
-    let mut inv_diag = vec![0.0; n];
-    for l in 0..n {
-        let s: f64 = a[off[l]..off[l + 1]].iter().sum();
-        inv_diag[l] = 1.0 / (1.0 + s);
-    }
+    let inv_diag = jacobi_inv_diag(m, a);
     let mut r = vec![0.0; n];
     apply_system(m, a, x, &mut r);
     for (rl, &bl) in r.iter_mut().zip(rhs) {
@@ -74,6 +69,14 @@ pub(crate) fn pcg(
     (it, if rhs_norm > 0.0 { rn / rhs_norm } else { 0.0 })
 }
 
+/// The Jacobi preconditioner of `I + L_a`: `1 / (1 + sum_j a_lj)` per vertex.
+fn jacobi_inv_diag(m: &Model<'_>, a: &[f64]) -> Vec<f64> {
+    let off = &m.graph.offsets;
+    (0..m.n())
+        .map(|l| 1.0 / (1.0 + a[off[l]..off[l + 1]].iter().sum::<f64>()))
+        .collect()
+}
+
 /// `q = (I + L_a) p` as [`apply_system`], returning `p . q` summed in vertex order.
 fn apply_system_dot(m: &Model<'_>, a: &[f64], p: &[f64], q: &mut [f64]) -> f64 {
     let off = &m.graph.offsets;
@@ -103,12 +106,7 @@ pub(crate) fn pcg_reference(
     rtol: f64,
 ) -> usize {
     let n = m.n();
-    let off = &m.graph.offsets;
-    let mut inv_diag = vec![0.0; n];
-    for l in 0..n {
-        let s: f64 = a[off[l]..off[l + 1]].iter().sum();
-        inv_diag[l] = 1.0 / (1.0 + s);
-    }
+    let inv_diag = jacobi_inv_diag(m, a);
     let mut r = vec![0.0; n];
     apply_system(m, a, x, &mut r);
     for (rl, &bl) in r.iter_mut().zip(rhs) {

@@ -203,6 +203,9 @@ pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
         a.meshes.iter().map(Some).collect()
     };
     let total = inputs.len();
+    // temporaries an earlier run left when it was killed mid-write (once per folder here;
+    // `run` and `psb` do the same for theirs)
+    mesh_io::remove_stale_temporaries(&a.out);
     let mut failed = 0;
     for (i, path) in inputs.into_iter().enumerate() {
         let t = Instant::now();

@@ -704,50 +704,32 @@ impl App {
     /// The VTP of what is shown: f, u*, H (spectral) or the raw SDF, labels on points and
     /// cells, as `smcmr segment` writes it.
     fn vtp(&self, i: usize, s: &Segmented) -> Answer<Vec<u8>> {
-        use mesh_io::vtp::{VtpArray, VtpValues};
         let feature = s.params.feature;
         let (s1, _, _) = self.step1_arc(i, feature).map_err(failed)?;
-        let f = s1.f.clone();
         let Payload::Field(u) = &s1.u.payload else {
             return Err((500, "internal: u payload".into()));
         };
-        let interleave = |ch: &[Vec<f64>]| -> Vec<f64> {
-            let n = ch.first().map_or(0, Vec::len);
-            (0..n).flat_map(|v| ch.iter().map(move |c| c[v])).collect()
-        };
-        let (fv, uv) = (interleave(&f), interleave(&u.channels()));
-        let to_i32 = |l: &[u32]| l.iter().map(|&x| x as i32).collect::<Vec<i32>>();
-        let (tl, vl) = (to_i32(&s.tri_labels), to_i32(&s.vertex_labels));
         let h = match feature {
             Feature::Spectral | Feature::SpectralSdf => {
                 Some(self.extra(i, Stage::Curvature).map_err(failed)?)
             }
             Feature::Sdf => None,
         };
-        let sdf = s1.sdf.clone();
-        let f64s = |name, components, values| VtpArray {
-            name,
-            values: VtpValues::Float64 { components, values },
+        let h = match h.as_deref().map(|a| &a.payload) {
+            Some(Payload::Field(h)) => Some(h.channel(0)),
+            _ => None,
         };
-        let mut pd = vec![
-            f64s("f", f.len(), &fv[..]),
-            f64s("u", u.d(), &uv[..]),
-            VtpArray {
-                name: "label",
-                values: VtpValues::Int32(&vl),
-            },
-        ];
-        if let Some(Payload::Field(h)) = h.as_deref().map(|a| &a.payload) {
-            pd.push(f64s("H", 1, h.channel(0)));
-        }
-        if let Some(sdf) = &sdf {
-            pd.push(f64s("sdf", 1, sdf));
-        }
-        let cd = [VtpArray {
-            name: "label",
-            values: VtpValues::Int32(&tl),
-        }];
-        mesh_io::vtp::to_bytes(&self.cfg.meshes[i].mesh, &pd, &cd).map_err(|e| (500, e.to_string()))
+        let arrays = pipeline::segment::VtkArrays {
+            f: &s1.f,
+            u,
+            h,
+            sdf: s1.sdf.as_deref(),
+            vertex_labels: &s.vertex_labels,
+            tri_labels: &s.tri_labels,
+        };
+        pipeline::segment::vtk_files(&self.cfg.meshes[i].mesh, &arrays)
+            .map(|(vtp, _)| vtp)
+            .map_err(|e| (500, e.to_string()))
     }
 }
 
