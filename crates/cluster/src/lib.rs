@@ -5,19 +5,25 @@
 //! - [`seeded()`]: the paper's one-pass assignment (5.1) to centroids at seed vertices;
 //! - [`optimal_1d()`]: exact optimal k-means of one channel (dynamic programming);
 //! - [`face_labels()`]: vertex labels to face labels by majority;
+//! - [`crease_refine()`]: boundaries moved onto concave creases by a Potts graph cut
+//!   ([`alpha_expansion`] over [`maxflow`]);
 //! - [`cleanup()`]: connected pieces, small ones merged into their neighbours.
 //!
 //! Channel data is given as `&[Vec<f64>]`: one `Vec` per channel, each of length n.
 
+pub mod alpha_expansion;
 pub mod cleanup;
+pub mod crease_refine;
 pub mod error;
 pub mod face_labels;
 pub mod kmeans;
+pub mod maxflow;
 pub mod optimal_1d;
 pub mod points;
 pub mod seeded;
 
 pub use cleanup::{cleanup, DEFAULT_MIN_AREA_FRACTION};
+pub use crease_refine::{crease_refine, Refined};
 pub use error::Error;
 pub use face_labels::{face_labels, triangle_labels};
 pub use kmeans::{kmeans, DEFAULT_RESTARTS};

@@ -1,0 +1,330 @@
+//! Multi-label Potts energy minimisation by alpha-expansion moves.
+//!
+//! Minimises `E(l) = sum_i D_i(l_i) + sum_{(i,j,w)} w [l_i != l_j]` over labellings
+//! `l in {0..K-1}^n` (Boykov, Veksler, Zabih, "Fast approximate energy minimization via
+//! graph cuts", IEEE TPAMI 23(11), 2001). One *expansion move* on label `a` lets every node
+//! either keep its label or take `a`; the best such move is a minimum s-t cut
+//! ([`crate::maxflow`]) of the graph of Kolmogorov and Zabih ("What energy functions can be
+//! minimized via graph cuts?", TPAMI 26(2), 2004), since the Potts term is a metric. With
+//! `x_i = 1` meaning "i takes a" (sink side of the cut):
+//! - data: `source -> i` of `D_i(a)` (paid when it switches), `i -> sink` of `D_i(l_i)`;
+//! - an edge `(i, j, w)` with `l_i = l_j != a`: `i <-> j` of `w` both ways;
+//! - with `l_i != l_j`, neither `a`: `w (1 - x_j) + w (1 - x_i) x_j`, i.e. `j -> sink` of
+//!   `w` and `i -> j` of `w` (exact on all four cases: `w, w, w, 0`);
+//! - with `l_j = a` (fixed): `i -> sink` of `w` (paid when `i` keeps its label).
+//!
+//! Moves cycle over the labels until one whole cycle lowers E by no more than a relative
+//! 1e-12, or `max_cycles`; a move is kept only when it lowers the exactly recomputed E,
+//! so E never rises. The local minimum is within a factor 2 of the global one (Potts), and
+//! for K = 2 from a constant labelling the first move is the exact binary optimum.
+
+use crate::maxflow::FlowGraph;
+use crate::Error;
+
+/// A Potts problem: `n` nodes, `k` labels, data costs row-major (`data[i * k + l]` = cost
+/// of node `i` taking label `l`, any units), and undirected weighted edges `(i, j, w)`
+/// (`w >= 0`, the same units; an edge listed twice counts twice).
+#[derive(Clone, Copy, Debug)]
+pub struct Potts<'a> {
+    /// Number of labels K.
+    pub k: usize,
+    /// Data costs, length `n * k`.
+    pub data: &'a [f64],
+    /// Edges `(i, j, w)` with `i, j < n`.
+    pub edges: &'a [(u32, u32, f64)],
+}
+
+impl Potts<'_> {
+    /// Number of nodes `n = data.len() / k`.
+    pub fn n(&self) -> usize {
+        self.data.len() / self.k.max(1)
+    }
+
+    /// `E(labels)` as defined in the module docs.
+    pub fn energy(&self, labels: &[u32]) -> f64 {
+        let k = self.k;
+        let d: f64 = labels
+            .iter()
+            .enumerate()
+            .map(|(i, &l)| self.data[i * k + l as usize])
+            .sum();
+        let s: f64 = self
+            .edges
+            .iter()
+            .filter(|e| labels[e.0 as usize] != labels[e.1 as usize])
+            .map(|e| e.2)
+            .sum();
+        d + s
+    }
+
+    /// [`Potts::energy`] after checking the problem and `labels` (as [`Potts::minimise`]).
+    ///
+    /// # Errors
+    /// As [`Potts::minimise`].
+    pub fn energy_checked(&self, labels: &[u32]) -> Result<f64, Error> {
+        self.check(labels)?;
+        Ok(self.energy(labels))
+    }
+
+    fn check(&self, init: &[u32]) -> Result<(), Error> {
+        if self.k == 0 {
+            return Err(Error::Parameter(
+                "alpha expansion needs K >= 1 labels".into(),
+            ));
+        }
+        let n = self.n();
+        if self.data.len() != n * self.k || init.len() != n {
+            return Err(Error::LengthMismatch {
+                what: "initial labels".into(),
+                got: init.len(),
+                expected: n,
+            });
+        }
+        if let Some(i) = self.data.iter().position(|x| !x.is_finite() || *x < 0.0) {
+            return Err(Error::Parameter(format!(
+                "data cost {} of node {} is not a finite non-negative number",
+                self.data[i],
+                i / self.k
+            )));
+        }
+        for &(i, j, w) in self.edges {
+            if i as usize >= n || j as usize >= n {
+                return Err(Error::OutOfRange {
+                    what: "edge node".into(),
+                    index: i.max(j) as usize,
+                    bound: n,
+                });
+            }
+            if !w.is_finite() || w < 0.0 {
+                return Err(Error::Parameter(format!(
+                    "edge ({i}, {j}) has weight {w}, not a finite non-negative number"
+                )));
+            }
+        }
+        if let Some(&l) = init.iter().find(|&&l| l as usize >= self.k) {
+            return Err(Error::OutOfRange {
+                what: "initial label".into(),
+                index: l as usize,
+                bound: self.k,
+            });
+        }
+        Ok(())
+    }
+
+    /// The best expansion of `labels` on label `a` (labels taking `a` or keeping theirs).
+    fn expand(&self, labels: &[u32], a: u32) -> Vec<u32> {
+        let (n, k) = (self.n(), self.k);
+        let mut g = FlowGraph::new(n);
+        for (i, &l) in labels.iter().enumerate() {
+            if l != a {
+                g.add_terminal(
+                    i,
+                    self.data[i * k + a as usize],
+                    self.data[i * k + l as usize],
+                );
+            }
+        }
+        for &(i, j, w) in self.edges {
+            let (i, j) = (i as usize, j as usize);
+            let (li, lj) = (labels[i], labels[j]);
+            if w <= 0.0 || i == j {
+                continue;
+            }
+            match (li == a, lj == a) {
+                (true, true) => {}
+                (false, true) => g.add_terminal(i, 0.0, w),
+                (true, false) => g.add_terminal(j, 0.0, w),
+                (false, false) if li == lj => g.add_edge(i, j, w, w),
+                (false, false) => {
+                    g.add_terminal(j, 0.0, w);
+                    g.add_edge(i, j, w, 0.0);
+                }
+            }
+        }
+        let (_, source_side) = g.min_cut();
+        labels
+            .iter()
+            .zip(source_side)
+            .map(|(&l, keep)| if keep { l } else { a })
+            .collect()
+    }
+
+    /// Alpha-expansion from `init`: the labelling reached, its energy and the number of
+    /// cycles over the labels run.
+    ///
+    /// # Errors
+    /// [`Error::Parameter`] for K = 0, a negative or non-finite cost or weight;
+    /// [`Error::LengthMismatch`] when `init` or `data` do not have n (n * K) entries;
+    /// [`Error::OutOfRange`] for an edge node `>= n` or an initial label `>= K`.
+    pub fn minimise(
+        &self,
+        init: &[u32],
+        max_cycles: usize,
+    ) -> Result<(Vec<u32>, f64, usize), Error> {
+        self.check(init)?;
+        let mut labels = init.to_vec();
+        let mut e = self.energy(&labels);
+        let mut cycles = 0;
+        while cycles < max_cycles {
+            cycles += 1;
+            let start = e;
+            for a in 0..self.k as u32 {
+                let cand = self.expand(&labels, a);
+                let ec = self.energy(&cand);
+                if ec < e {
+                    labels = cand;
+                    e = ec;
+                }
+            }
+            if start - e <= 1e-12 * start.abs() {
+                break;
+            }
+        }
+        Ok((labels, e, cycles))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn random_problem(
+        rng: &mut ChaCha8Rng,
+        n: usize,
+        k: usize,
+    ) -> (Vec<f64>, Vec<(u32, u32, f64)>) {
+        let data = (0..n * k).map(|_| rng.gen_range(0.0..4.0)).collect();
+        let mut edges = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                if rng.gen_bool(0.35) {
+                    edges.push((i as u32, j as u32, rng.gen_range(0.0..2.0)));
+                }
+            }
+        }
+        (data, edges)
+    }
+
+    fn brute_force(p: &Potts) -> f64 {
+        let (n, k) = (p.n(), p.k);
+        let mut best = f64::INFINITY;
+        let mut l = vec![0u32; n];
+        loop {
+            best = best.min(p.energy(&l));
+            let mut i = 0;
+            while i < n {
+                l[i] += 1;
+                if (l[i] as usize) < k {
+                    break;
+                }
+                l[i] = 0;
+                i += 1;
+            }
+            if i == n {
+                return best;
+            }
+        }
+    }
+
+    #[test]
+    fn two_labels_from_a_constant_labelling_is_the_exact_optimum() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for trial in 0..100 {
+            let n = rng.gen_range(1..=11);
+            let (data, edges) = random_problem(&mut rng, n, 2);
+            let p = Potts {
+                k: 2,
+                data: &data,
+                edges: &edges,
+            };
+            let (l, e, _) = p.minimise(&vec![0; n], 10).unwrap();
+            let best = brute_force(&p);
+            assert!(
+                (e - best).abs() < 1e-9,
+                "trial {trial}: {e} vs optimum {best}"
+            );
+            assert!((p.energy(&l) - e).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn never_raises_the_energy_and_stays_within_twice_the_optimum() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for trial in 0..60 {
+            let n = rng.gen_range(1..=8);
+            let k = rng.gen_range(2..=4);
+            let (data, edges) = random_problem(&mut rng, n, k);
+            let p = Potts {
+                k,
+                data: &data,
+                edges: &edges,
+            };
+            let init: Vec<u32> = (0..n).map(|_| rng.gen_range(0..k as u32)).collect();
+            let (l, e, _) = p.minimise(&init, 20).unwrap();
+            assert!(e <= p.energy(&init) + 1e-12, "trial {trial}");
+            assert!((p.energy(&l) - e).abs() < 1e-12);
+            let best = brute_force(&p);
+            assert!(
+                e <= 2.0 * best + 1e-9,
+                "trial {trial}: {e} vs optimum {best}"
+            );
+            // a local minimum: no single expansion lowers it
+            for a in 0..k as u32 {
+                assert!(p.energy(&p.expand(&l, a)) >= e - 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn known_cut_on_a_chain() {
+        // five nodes in a chain; nodes 0-1 prefer label 0, 3-4 prefer 1, node 2 is
+        // indifferent; the edge (2, 3) is cheap (a crease), the others dear: the cut goes
+        // there.
+        let data = [0.0, 5.0, 0.0, 5.0, 1.0, 1.0, 5.0, 0.0, 5.0, 0.0];
+        let edges = [(0, 1, 3.0), (1, 2, 3.0), (2, 3, 0.5), (3, 4, 3.0)];
+        let p = Potts {
+            k: 2,
+            data: &data,
+            edges: &edges,
+        };
+        let (l, e, _) = p.minimise(&[1, 1, 1, 1, 1], 10).unwrap();
+        assert_eq!(l, vec![0, 0, 0, 1, 1]);
+        assert!((e - 1.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let data = [0.0, 1.0];
+        let p = Potts {
+            k: 2,
+            data: &data,
+            edges: &[(0, 3, 1.0)],
+        };
+        assert!(matches!(p.minimise(&[0], 5), Err(Error::OutOfRange { .. })));
+        let p = Potts {
+            k: 2,
+            data: &data,
+            edges: &[(0, 0, -1.0)],
+        };
+        assert!(matches!(p.minimise(&[0], 5), Err(Error::Parameter(_))));
+        let nan = [f64::NAN, 1.0];
+        let p = Potts {
+            k: 2,
+            data: &nan,
+            edges: &[],
+        };
+        assert!(matches!(p.minimise(&[0], 5), Err(Error::Parameter(_))));
+        let p = Potts {
+            k: 2,
+            data: &data,
+            edges: &[],
+        };
+        assert!(matches!(p.minimise(&[2], 5), Err(Error::OutOfRange { .. })));
+        assert!(matches!(
+            p.minimise(&[0, 0], 5),
+            Err(Error::LengthMismatch { .. })
+        ));
+    }
+}

@@ -1,0 +1,508 @@
+//! Maximum s-t flow / minimum s-t cut by the Boykov-Kolmogorov algorithm.
+//!
+//! Y. Boykov, V. Kolmogorov, "An experimental comparison of min-cut/max-flow algorithms for
+//! energy minimization in vision", IEEE TPAMI 26(9), 2004: two search trees, one grown from
+//! the source and one from the sink, through non-saturated edges; where they touch, flow is
+//! pushed along the path, nodes whose parent edge saturated become *orphans*, and each
+//! orphan adopts a new parent in its tree or is freed. The trees are reused between paths
+//! (unlike Dinic's or Edmonds-Karp's searches from scratch), which is what makes it fast on
+//! the near-planar graphs with a terminal edge at every node that graph cuts on meshes
+//! produce ([`crate::alpha_expansion`]). Orphans pick the parent nearest to the terminal
+//! (the distance/timestamp heuristic of Kolmogorov's `maxflow` 3.0). Every loop is
+//! iterative: path length is bounded by memory, not by the thread's stack.
+//!
+//! Terminal edges are kept as one signed residual per node (`source -> i` minus
+//! `i -> sink`; the smaller of the two is flow already). Capacities are `f64` (any units,
+//! all the same); a residual of at most `1e-12 x` the largest capacity counts as
+//! saturated, so round-off never loops.
+//!
+//! Why our own: no maintained Rust crate offers a max-flow for `f64` capacities with the
+//! minimum cut's sides (petgraph's `ford_fulkerson` and `pathfinding`'s `edmonds_karp` are
+//! Edmonds-Karp, O(V E^2): on a 55k-face mesh Dinic's algorithm already took seconds per
+//! cut where this takes milliseconds). Tested against brute force.
+
+use std::collections::VecDeque;
+
+/// A flow network on nodes `0..n` plus a source and a sink, built edge by edge.
+#[derive(Clone, Debug)]
+pub struct FlowGraph {
+    head: Vec<u32>,
+    next: Vec<u32>,
+    to: Vec<u32>,
+    cap: Vec<f64>,
+    /// `source -> i` capacities (summed over calls).
+    to_source: Vec<f64>,
+    /// `i -> sink` capacities.
+    to_sink: Vec<f64>,
+    /// Residual `source -> i` (> 0) or `i -> sink` (< 0), set by `min_cut`.
+    tr_cap: Vec<f64>,
+    /// Flow so far.
+    flow: f64,
+    max_cap: f64,
+}
+
+const NONE: u32 = u32::MAX;
+const TERMINAL: u32 = u32::MAX - 1;
+const ORPHAN: u32 = u32::MAX - 2;
+
+impl FlowGraph {
+    /// An empty network on `n` inner nodes (`0..n`), with a source and a sink.
+    pub fn new(n: usize) -> Self {
+        FlowGraph {
+            head: vec![NONE; n],
+            next: Vec::new(),
+            to: Vec::new(),
+            cap: Vec::new(),
+            to_source: vec![0.0; n],
+            to_sink: vec![0.0; n],
+            tr_cap: Vec::new(),
+            flow: 0.0,
+            max_cap: 0.0,
+        }
+    }
+
+    /// Number of inner nodes.
+    pub fn n(&self) -> usize {
+        self.head.len()
+    }
+
+    fn clean(c: f64) -> f64 {
+        if c.is_finite() && c > 0.0 {
+            c
+        } else {
+            0.0
+        }
+    }
+
+    fn arc(&mut self, u: usize, v: usize, c: f64) {
+        self.to.push(v as u32);
+        self.cap.push(c);
+        self.next.push(self.head[u]);
+        self.head[u] = (self.to.len() - 1) as u32;
+    }
+
+    /// Adds an edge `u -> v` of capacity `c_uv` and its reverse `v -> u` of capacity `c_vu`
+    /// (0 for a directed edge) between inner nodes. Non-positive or non-finite capacities
+    /// count as 0.
+    ///
+    /// # Panics
+    /// When `u` or `v` is not below `n` (a programming error of the caller).
+    pub fn add_edge(&mut self, u: usize, v: usize, c_uv: f64, c_vu: f64) {
+        assert!(u < self.n() && v < self.n(), "node out of range");
+        let (a, b) = (Self::clean(c_uv), Self::clean(c_vu));
+        self.max_cap = self.max_cap.max(a).max(b);
+        self.arc(u, v, a);
+        self.arc(v, u, b);
+    }
+
+    /// Adds terminal capacities of inner node `i`: `source -> i` of `c_s` and `i -> sink`
+    /// of `c_t` (adding to earlier ones). In a minimum cut, `c_s` is paid when `i` ends on
+    /// the sink side and `c_t` when it ends on the source side.
+    ///
+    /// # Panics
+    /// When `i` is not below `n`.
+    pub fn add_terminal(&mut self, i: usize, c_s: f64, c_t: f64) {
+        let (a, b) = (Self::clean(c_s), Self::clean(c_t));
+        self.max_cap = self.max_cap.max(a).max(b);
+        self.to_source[i] += a;
+        self.to_sink[i] += b;
+    }
+
+    /// Computes a maximum flow. Returns its value and, for each inner node, whether it is
+    /// on the source side of a minimum cut (the nodes reachable from the source in the
+    /// residual graph). Consumes the capacities: call once.
+    pub fn min_cut(&mut self) -> (f64, Vec<bool>) {
+        let n = self.n();
+        let eps = 1e-12 * self.max_cap;
+        // both terminal edges of a node carry their smaller capacity as flow at once
+        self.flow = (0..n).map(|i| self.to_source[i].min(self.to_sink[i])).sum();
+        self.tr_cap = (0..n)
+            .map(|i| self.to_source[i] - self.to_sink[i])
+            .collect();
+        let mut parent = vec![NONE; n];
+        let mut sink = vec![false; n];
+        let mut ts = vec![0u64; n];
+        let mut dist = vec![0u32; n];
+        let mut active = VecDeque::new();
+        let mut queued = vec![false; n];
+        let mut orphans: VecDeque<u32> = VecDeque::new();
+        for i in 0..n {
+            if self.tr_cap[i] > eps || self.tr_cap[i] < -eps {
+                sink[i] = self.tr_cap[i] < 0.0;
+                parent[i] = TERMINAL;
+                dist[i] = 1;
+                active.push_back(i as u32);
+                queued[i] = true;
+            }
+        }
+        let mut time: u64 = 0;
+        let mut current: Option<usize> = None;
+        loop {
+            // the node to grow from: the current one if still in a tree, else the next active
+            let i = match current.take().filter(|&i| parent[i] != NONE) {
+                Some(i) => i,
+                None => {
+                    let mut found = None;
+                    while let Some(i) = active.pop_front() {
+                        let i = i as usize;
+                        queued[i] = false;
+                        if parent[i] != NONE {
+                            found = Some(i);
+                            break;
+                        }
+                    }
+                    match found {
+                        Some(i) => i,
+                        None => break,
+                    }
+                }
+            };
+            // growth: the arc from the source tree to the sink tree, if the trees touch
+            let mut middle = NONE;
+            let mut e = self.head[i];
+            while e != NONE {
+                let a = e as usize;
+                let j = self.to[a] as usize;
+                let res = if sink[i] {
+                    self.cap[a ^ 1]
+                } else {
+                    self.cap[a]
+                };
+                if res > eps {
+                    if parent[j] == NONE {
+                        sink[j] = sink[i];
+                        parent[j] = (a ^ 1) as u32;
+                        ts[j] = ts[i];
+                        dist[j] = dist[i] + 1;
+                        if !queued[j] {
+                            queued[j] = true;
+                            active.push_back(j as u32);
+                        }
+                    } else if sink[j] != sink[i] {
+                        middle = if sink[i] { (a ^ 1) as u32 } else { a as u32 };
+                        break;
+                    } else if ts[j] <= ts[i] && dist[j] > dist[i] {
+                        parent[j] = (a ^ 1) as u32;
+                        ts[j] = ts[i];
+                        dist[j] = dist[i] + 1;
+                    }
+                }
+                e = self.next[a];
+            }
+            time += 1;
+            if middle == NONE {
+                continue;
+            }
+            current = Some(i);
+            self.augment(middle as usize, &mut parent, &mut orphans, eps);
+            // adoption
+            while let Some(o) = orphans.pop_front() {
+                self.adopt(
+                    o as usize,
+                    time,
+                    eps,
+                    (&mut parent, &sink, &mut ts, &mut dist),
+                    (&mut active, &mut queued, &mut orphans),
+                );
+            }
+        }
+        let side = (0..n).map(|i| parent[i] != NONE && !sink[i]).collect();
+        (self.flow, side)
+    }
+
+    /// Pushes the bottleneck along source -> ... -> tail(a) -> head(a) -> ... -> sink.
+    fn augment(&mut self, a: usize, parent: &mut [u32], orphans: &mut VecDeque<u32>, eps: f64) {
+        let tail = self.to[a ^ 1] as usize;
+        let head = self.to[a] as usize;
+        // bottleneck
+        let mut b = self.cap[a];
+        let mut i = tail;
+        while parent[i] != TERMINAL {
+            let p = parent[i] as usize;
+            b = b.min(self.cap[p ^ 1]);
+            i = self.to[p] as usize;
+        }
+        b = b.min(self.tr_cap[i]);
+        let mut i = head;
+        while parent[i] != TERMINAL {
+            let p = parent[i] as usize;
+            b = b.min(self.cap[p]);
+            i = self.to[p] as usize;
+        }
+        b = b.min(-self.tr_cap[i]);
+        // push
+        self.cap[a] -= b;
+        self.cap[a ^ 1] += b;
+        let mut i = tail;
+        loop {
+            let p = parent[i];
+            if p == TERMINAL {
+                self.tr_cap[i] -= b;
+                if self.tr_cap[i] <= eps {
+                    parent[i] = ORPHAN;
+                    orphans.push_back(i as u32);
+                }
+                break;
+            }
+            let p = p as usize;
+            self.cap[p] += b;
+            self.cap[p ^ 1] -= b;
+            let up = self.to[p] as usize;
+            if self.cap[p ^ 1] <= eps {
+                parent[i] = ORPHAN;
+                orphans.push_back(i as u32);
+            }
+            i = up;
+        }
+        let mut i = head;
+        loop {
+            let p = parent[i];
+            if p == TERMINAL {
+                self.tr_cap[i] += b;
+                if self.tr_cap[i] >= -eps {
+                    parent[i] = ORPHAN;
+                    orphans.push_back(i as u32);
+                }
+                break;
+            }
+            let p = p as usize;
+            self.cap[p ^ 1] += b;
+            self.cap[p] -= b;
+            let up = self.to[p] as usize;
+            if self.cap[p] <= eps {
+                parent[i] = ORPHAN;
+                orphans.push_back(i as u32);
+            }
+            i = up;
+        }
+        self.flow += b;
+    }
+
+    /// Finds orphan `i` a new parent in its tree (the one nearest its terminal), or frees
+    /// it: its children become orphans and its tree neighbours active.
+    #[allow(clippy::type_complexity)]
+    fn adopt(
+        &self,
+        i: usize,
+        time: u64,
+        eps: f64,
+        (parent, sink, ts, dist): (&mut [u32], &[bool], &mut [u64], &mut [u32]),
+        (active, queued, orphans): (&mut VecDeque<u32>, &mut [bool], &mut VecDeque<u32>),
+    ) {
+        const INF: u32 = u32::MAX;
+        let si = sink[i];
+        // residual toward i's terminal through arc e (i -> j): j -> i for the source tree
+        let res = |e: usize| if si { self.cap[e] } else { self.cap[e ^ 1] };
+        let mut best = NONE;
+        let mut d_min = INF;
+        let mut e = self.head[i];
+        while e != NONE {
+            let a = e as usize;
+            let j = self.to[a] as usize;
+            if res(a) > eps && sink[j] == si && parent[j] != NONE {
+                // the origin of j: a terminal, or an orphan (then j cannot serve)
+                let mut d: u32 = 0;
+                let mut k = j;
+                loop {
+                    if ts[k] == time {
+                        d = d.saturating_add(dist[k]);
+                        break;
+                    }
+                    let p = parent[k];
+                    d = d.saturating_add(1);
+                    if p == TERMINAL {
+                        ts[k] = time;
+                        dist[k] = 1;
+                        break;
+                    }
+                    if p == ORPHAN || p == NONE {
+                        d = INF;
+                        break;
+                    }
+                    k = self.to[p as usize] as usize;
+                }
+                if d < INF {
+                    if d < d_min {
+                        best = a as u32;
+                        d_min = d;
+                    }
+                    // mark the path with its distances
+                    let mut k = j;
+                    let mut dk = d;
+                    while ts[k] != time {
+                        ts[k] = time;
+                        dist[k] = dk;
+                        dk = dk.saturating_sub(1);
+                        k = self.to[parent[k] as usize] as usize;
+                    }
+                }
+            }
+            e = self.next[a];
+        }
+        if best != NONE {
+            parent[i] = best;
+            ts[i] = time;
+            dist[i] = d_min.saturating_add(1);
+            return;
+        }
+        // no parent: free i
+        parent[i] = NONE;
+        let mut e = self.head[i];
+        while e != NONE {
+            let a = e as usize;
+            let j = self.to[a] as usize;
+            if sink[j] == si && parent[j] != NONE {
+                if res(a) > eps && !queued[j] {
+                    queued[j] = true;
+                    active.push_back(j as u32);
+                }
+                let p = parent[j];
+                if p != TERMINAL && p != ORPHAN && self.to[p as usize] as usize == i {
+                    parent[j] = ORPHAN;
+                    orphans.push_back(j as u32);
+                }
+            }
+            e = self.next[a];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Cut value of a source-side assignment, by definition.
+    fn cut_value(n: usize, edges: &[(usize, usize, f64)], side: &[bool]) -> f64 {
+        let on_s = |i: usize| {
+            if i == n {
+                true
+            } else if i == n + 1 {
+                false
+            } else {
+                side[i]
+            }
+        };
+        edges
+            .iter()
+            .filter(|&&(u, v, _)| on_s(u) && !on_s(v))
+            .map(|e| e.2)
+            .sum()
+    }
+
+    #[test]
+    fn textbook_network() {
+        // CLRS figure 26.1: max flow 23.
+        let mut g = FlowGraph::new(4);
+        g.add_terminal(0, 16.0, 0.0);
+        g.add_terminal(1, 13.0, 0.0);
+        for (u, v, c) in [
+            (1, 0, 4.0),
+            (0, 2, 12.0),
+            (2, 1, 9.0),
+            (1, 3, 14.0),
+            (3, 2, 7.0),
+        ] {
+            g.add_edge(u, v, c, 0.0);
+        }
+        g.add_terminal(2, 0.0, 20.0);
+        g.add_terminal(3, 0.0, 4.0);
+        let (f, side) = g.min_cut();
+        assert!((f - 23.0).abs() < 1e-12, "{f}");
+        // the minimum cut {s, 0, 1, 3} | {2, t}: 12 + 7 + 4 = 23
+        assert_eq!(side, vec![true, true, false, true]);
+    }
+
+    #[test]
+    fn matches_brute_force_min_cut_on_random_networks() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for trial in 0..200 {
+            let n = rng.gen_range(1..=9);
+            let mut edges = Vec::new();
+            let mut g = FlowGraph::new(n);
+            // node n is the source, n + 1 the sink
+            for u in 0..n + 2 {
+                for v in 0..n + 2 {
+                    let direct = u == n && v == n + 1;
+                    if u != v && u != n + 1 && v != n && !direct && rng.gen_bool(0.4) {
+                        let c = rng.gen_range(0.0..10.0);
+                        edges.push((u, v, c));
+                        if u == n {
+                            g.add_terminal(v, c, 0.0);
+                        } else if v == n + 1 {
+                            g.add_terminal(u, 0.0, c);
+                        } else {
+                            g.add_edge(u, v, c, 0.0);
+                        }
+                    }
+                }
+            }
+            let (f, side) = g.min_cut();
+            let mut best = f64::INFINITY;
+            for mask in 0..1u32 << n {
+                let s: Vec<bool> = (0..n).map(|i| mask >> i & 1 == 1).collect();
+                best = best.min(cut_value(n, &edges, &s));
+            }
+            assert!(
+                (f - best).abs() < 1e-9 * (1.0 + best),
+                "trial {trial}: {f} vs {best}"
+            );
+            // the returned side is a minimum cut, and max flow = min cut
+            assert!((cut_value(n, &edges, &side) - best).abs() < 1e-9 * (1.0 + best));
+        }
+    }
+
+    #[test]
+    fn flow_equals_the_returned_cut_on_large_grids() {
+        // weak duality: a flow no larger than the capacity of the cut it returns proves
+        // both optimal; exercises orphan adoption on graphs too large for brute force
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for side_len in [30usize, 100] {
+            let n = side_len * side_len;
+            let mut g = FlowGraph::new(n);
+            let mut edges = Vec::new();
+            for i in 0..n {
+                let (cs, ct) = (rng.gen_range(0.0..1.0f64), rng.gen_range(0.0..1.0f64));
+                g.add_terminal(i, cs, ct);
+                edges.push((n, i, cs));
+                edges.push((i, n + 1, ct));
+                let (r, c) = (i / side_len, i % side_len);
+                for j in [
+                    (c + 1 < side_len).then(|| i + 1),
+                    (r + 1 < side_len).then(|| i + side_len),
+                ]
+                .into_iter()
+                .flatten()
+                {
+                    let (a, b) = (rng.gen_range(0.0..0.7), rng.gen_range(0.0..0.7));
+                    g.add_edge(i, j, a, b);
+                    edges.push((i, j, a));
+                    edges.push((j, i, b));
+                }
+            }
+            let (f, side) = g.min_cut();
+            let cut = cut_value(n, &edges, &side);
+            assert!(
+                (f - cut).abs() < 1e-9 * cut,
+                "{side_len}: flow {f} vs cut {cut}"
+            );
+            assert!(side.iter().any(|&x| x) && side.iter().any(|&x| !x));
+        }
+    }
+
+    #[test]
+    fn long_path_does_not_overflow_the_stack() {
+        // a path of 200k nodes: recursion would need a deep stack
+        let n = 200_000;
+        let mut g = FlowGraph::new(n);
+        g.add_terminal(0, 5.0, 0.0);
+        for i in 0..n - 1 {
+            g.add_edge(i, i + 1, 3.0 + (i % 7) as f64, 0.0);
+        }
+        g.add_terminal(n - 1, 0.0, 10.0);
+        let (f, side) = g.min_cut();
+        assert_eq!(f, 3.0);
+        assert!(side[0] && !side[n - 1]);
+    }
+}
