@@ -229,6 +229,59 @@ fn count(line: &str, stage: &str) -> (usize, usize) {
 }
 
 #[test]
+fn crease_refine_reruns_only_the_labels_stage() {
+    let d = tmp("refine");
+    let cache = d.join("cache");
+    let odir = d.join("o");
+    let go = |extra: &[&str]| {
+        let mut a = vec![
+            "-v",
+            "segment",
+            "-o",
+            odir.to_str().unwrap(),
+            "--cache",
+            cache.to_str().unwrap(),
+        ];
+        a.extend_from_slice(extra);
+        let o = run(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let rec = std::fs::read_to_string(odir.join("snowman.json")).unwrap();
+        (cache_line(&o), rec)
+    };
+    let (first, rec) = go(&[]);
+    assert_eq!(count(&first, "labels"), (1, 0), "{first}");
+    assert!(rec.contains(r#""refine": "crease""#), "{rec}");
+    assert!(rec.contains(r#""refine_lambda": 4.0"#), "{rec}");
+    for extra in [
+        &["--refine-lambda", "8"][..],
+        &["--crease-angle", "20"],
+        &["--refine", "none"],
+    ] {
+        let (line, _) = go(extra);
+        for s in ["spectra", "sdf", "solve", "cluster"] {
+            assert_eq!(count(&line, s).0, 0, "{extra:?} re-ran {s}: {line}");
+        }
+        assert_eq!(count(&line, "labels"), (1, 0), "{extra:?}: {line}");
+    }
+    // back to the default: everything reused
+    let (again, _) = go(&[]);
+    assert!(again.starts_with("cache: 0 computed"), "{again}");
+    // the parameters of the refinement are refused without it
+    fails_with(
+        &run(&["segment", "--refine", "none", "--refine-lambda", "2"]),
+        "--refine-lambda has no effect here: it is read by --refine crease only",
+    );
+    for (bad, flag) in [
+        ("--refine-lambda=-1", "--refine-lambda"),
+        ("--crease-angle=0", "--crease-angle"),
+        ("--crease-angle=nan", "--crease-angle"),
+    ] {
+        let o = run(&["segment", bad, "-o", odir.to_str().unwrap()]);
+        fails_with(&o, flag);
+    }
+}
+
+#[test]
 fn cache_reruns_only_what_changed() {
     let d = tmp("cache");
     let cache = d.join("cache");

@@ -69,10 +69,26 @@ pub struct ClusterMeta {
 }
 impl StageMeta for ClusterMeta {}
 
-/// `labels`: the number of segments after the clean-up.
+/// `labels`: the number of segments after the clean-up, and what the refinement did.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct LabelsMeta {
     /// Distinct labels.
     pub segments: usize,
+    /// The crease refinement's energies and changes (`refine = "crease"` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub refined: Option<RefineStats>,
+}
+
+/// What `cluster::crease_refine` did to the face labels of one mesh.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RefineStats {
+    /// Graph-cut energy of the step-2 face labels (dimensionless).
+    pub energy_before: f64,
+    /// Its energy after the refinement (never higher).
+    pub energy_after: f64,
+    /// Faces whose part changed.
+    pub changed: usize,
+    /// Alpha-expansion cycles over the labels.
+    pub cycles: usize,
 }
 impl StageMeta for LabelsMeta {}

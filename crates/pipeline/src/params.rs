@@ -68,6 +68,21 @@ pub enum Cleanup {
     K,
 }
 
+/// Refinement of the face labels before the clean-up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Refine {
+    /// The labels of step 2 as they are (the paper's; every result before 2026-12-20).
+    None,
+    /// A Potts graph cut over the faces that moves part boundaries onto concave creases
+    /// (`cluster::crease_refine`): data = squared distance of each face's u* to each
+    /// centroid, boundary cost = `refine_lambda` x length x exp(-angle / `crease_angle`).
+    /// The default: on the tuning quarter it took spectral+sdf from 1-RI 0.141 / HD 0.149
+    /// to 0.120 / 0.121 (and spectral, sdf by 0.02-0.03 each).
+    #[default]
+    Crease,
+}
+
 /// The minimisation scheme of step 1.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -161,6 +176,15 @@ pub struct Params {
     /// `feature = "spectral+sdf"`: weight of the SDF group against the spectral group in
     /// step 2 (each group first scaled to unit total variance), default 0.7.
     pub sdf_weight: f64,
+    /// Label refinement before the clean-up, default crease.
+    pub refine: Refine,
+    /// `refine = "crease"`: weight lambda of the boundary term (a boundary one
+    /// sqrt(surface area) long on flat ground costs lambda; the data term sums to about 1),
+    /// default 4.
+    pub refine_lambda: f64,
+    /// `refine = "crease"`: the concave dihedral angle, degrees, at which a boundary costs
+    /// 1/e of one on flat ground, default 7.
+    pub crease_angle: f64,
 }
 
 impl Default for Params {
@@ -192,6 +216,11 @@ impl Default for Params {
             // chosen on the tuning quarter (ids = 1 mod 4): 0.25..2 all beat either mode
             // alone; 0.6..0.8 scored best (see docs/results/README.md)
             sdf_weight: 0.7,
+            // chosen on the tuning quarter (ids = 1 mod 4): lambda 1..6 x angle 5..60
+            // degrees; 3..6 x 5..10 all within 0.003 (see docs/results/README.md)
+            refine: Refine::Crease,
+            refine_lambda: 4.0,
+            crease_angle: 7.0,
         }
     }
 }
@@ -228,6 +257,9 @@ pub const NAMES: &[&str] = &[
     "cleanup",
     "min_area",
     "sdf_weight",
+    "refine",
+    "refine_lambda",
+    "crease_angle",
 ];
 
 /// The command-line spelling of a parameter: `-k`, `-d`, `--affinity-sigma`, ...
@@ -399,6 +431,8 @@ impl Params {
             ("tol", self.tol),
             ("min_area", self.min_area),
             ("sdf_weight", self.sdf_weight),
+            ("refine_lambda", self.refine_lambda),
+            ("crease_angle", self.crease_angle),
         ] {
             if !v.is_finite() {
                 return bad(format!("{} must be a finite number, got {v}", flag(n)));
@@ -479,6 +513,18 @@ impl Params {
             return bad(format!(
                 "--sdf-weight must be in (0, 100], got {}",
                 self.sdf_weight
+            ));
+        }
+        if !(0.0..=1000.0).contains(&self.refine_lambda) {
+            return bad(format!(
+                "--refine-lambda must be in [0, 1000], got {}",
+                self.refine_lambda
+            ));
+        }
+        if !(self.crease_angle > 0.0 && self.crease_angle <= 180.0) {
+            return bad(format!(
+                "--crease-angle must be in (0, 180] degrees, got {}",
+                self.crease_angle
             ));
         }
         if !(0.0..0.5).contains(&self.min_area) {

@@ -15,8 +15,10 @@
 
 use crate::cache::{Cache, StageKey};
 use crate::error::{Error, Result};
-use crate::meta::{ClusterMeta, LabelsMeta, NoMeta, SdfMeta, SolveMeta, SpectraMeta, StageMeta};
-use crate::params::{flag, show, Cleanup, Feature, Method, Params, RayBackend};
+use crate::meta::{
+    ClusterMeta, LabelsMeta, NoMeta, RefineStats, SdfMeta, SolveMeta, SpectraMeta, StageMeta,
+};
+use crate::params::{flag, show, Cleanup, Feature, Method, Params, RayBackend, Refine};
 use artifact::{Artifact, Domain, Eigen, Field, Labels, Payload, Sparse};
 use mesh_io::{Mesh, VertexGraph};
 use serde_json::json;
@@ -225,9 +227,12 @@ impl Stage {
                 v
             }
             Stage::Labels => {
-                let mut v = vec!["k", "cleanup"];
+                let mut v = vec!["k", "cleanup", "refine"];
                 if p.cleanup() != Cleanup::None {
                     v.push("min_area");
+                }
+                if p.refine == Refine::Crease {
+                    v.extend(["refine_lambda", "crease_angle"]);
                 }
                 v
             }
@@ -292,6 +297,9 @@ pub fn check_applicable(
                 "it is read by --scheme pfb and exact only, and --scheme is irls".to_string()
             }
             "min_area" => "the clean-up is none".to_string(),
+            "refine_lambda" | "crease_angle" => {
+                "it is read by --refine crease only, and --refine is none".to_string()
+            }
             "d" => "it counts spectral channels, and --feature is sdf".to_string(),
             _ if readers.is_empty() => "no stage reads it".to_string(),
             _ => format!(
@@ -1037,7 +1045,8 @@ fn cluster(
 }
 
 /// Stage `labels`: vertex labels -> per-input-face labels (majority of the triangle's
-/// vertices, ties by the nearest centroid), then the clean-up.
+/// vertices, ties by the nearest centroid), then the crease refinement (`refine =
+/// "crease"`), then the clean-up.
 fn labels(
     cache: &Cache,
     m: &MeshInput,
@@ -1046,9 +1055,14 @@ fn labels(
     k: usize,
     p: &Params,
 ) -> Result<(Artifact, bool)> {
+    let mut lp = json!({ "cleanup": p.cleanup(), "min_area": p.min_area, "k": k });
+    if p.refine == Refine::Crease {
+        // only when refining, so the keys of unrefined labels stay what they were
+        lp["refine"] = json!({ "crease": [p.refine_lambda, p.crease_angle] });
+    }
     let key = key(
         Stage::Labels,
-        json!({ "cleanup": p.cleanup(), "min_area": p.min_area, "k": k }),
+        lp,
         vec![
             m.digest.clone(),
             u.header.digest.clone(),
@@ -1068,6 +1082,27 @@ fn labels(
         let centroids = ClusterMeta::of(cl)?.centroids;
         // per input face (polygons of the file), then the clean-up on those
         let faces = cluster::face_labels(&m.mesh, &vl.labels, &ch, &centroids).map_err(err)?;
+        let (faces, refined) = match p.refine {
+            Refine::None => (faces, None),
+            Refine::Crease => {
+                let r = cluster::crease_refine(
+                    &m.mesh,
+                    &faces,
+                    &ch,
+                    &centroids,
+                    p.refine_lambda,
+                    p.crease_angle.to_radians(),
+                )
+                .map_err(err)?;
+                let stats = RefineStats {
+                    energy_before: r.energy_before,
+                    energy_after: r.energy_after,
+                    changed: r.changed,
+                    cycles: r.cycles,
+                };
+                (r.labels, Some(stats))
+            }
+        };
         let faces = match p.cleanup() {
             Cleanup::None => faces,
             Cleanup::Area => cluster::cleanup(&m.mesh, &faces, p.min_area, None).map_err(err)?,
@@ -1079,7 +1114,7 @@ fn labels(
                 domain: Domain::Face,
                 labels: faces,
             }),
-            LabelsMeta { segments },
+            LabelsMeta { segments, refined },
         ))
     })
 }

@@ -4,7 +4,7 @@
 //! any default here.
 
 use clap::{Args, CommandFactory, Parser, Subcommand};
-use pipeline::params::{Cleanup, Feature, Method, Params, RayBackend, SchemeName};
+use pipeline::params::{Cleanup, Feature, Method, Params, RayBackend, Refine, SchemeName};
 use std::path::PathBuf;
 
 /// Partition triangle meshes into meaningful parts (SMCMR variational segmentation).
@@ -388,6 +388,15 @@ pub struct ClusterFlags {
     /// --feature spectral+sdf: weight of the SDF channel against the spectral ones in step 2 (each group scaled to unit total variance first).
     #[arg(long)]
     pub sdf_weight: Option<f64>,
+    /// Label refinement before the clean-up: none | crease (a graph cut that moves part boundaries onto concave creases).
+    #[arg(long, value_parser = enum_arg::<Refine>)]
+    pub refine: Option<Refine>,
+    /// --refine crease: weight of the boundary length against the fit of u* to the parts.
+    #[arg(long)]
+    pub refine_lambda: Option<f64>,
+    /// --refine crease: concave dihedral angle (degrees) at which a boundary costs 1/e of one on flat ground.
+    #[arg(long)]
+    pub crease_angle: Option<f64>,
 }
 
 /// Every parameter flag.
@@ -426,7 +435,7 @@ impl SolveFlags {
 impl ClusterFlags {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; restarts, seed, seeds, min_area, sdf_weight; k, method, cleanup);
+        lay!(p, set, self; restarts, seed, seeds, min_area, sdf_weight, refine, refine_lambda, crease_angle; k, method, cleanup);
     }
 }
 
