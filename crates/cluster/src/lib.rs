@@ -5,10 +5,12 @@
 //! - [`seeded()`]: the paper's one-pass assignment (5.1) to centroids at seed vertices;
 //! - [`optimal_1d()`]: exact optimal k-means of one channel (dynamic programming);
 //! - [`face_labels()`]: vertex labels to face labels by majority;
-//! - [`cleanup()`]: connected pieces, small ones merged into their neighbours.
+//! - [`cleanup()`]: connected pieces, small ones merged into their neighbours;
+//! - [`choose_k()`]: K from the k-means costs of K = 1..Kmax (penalised cost, for `-k auto`).
 //!
 //! Channel data is given as `&[Vec<f64>]`: one `Vec` per channel, each of length n.
 
+pub mod auto_k;
 pub mod cleanup;
 pub mod error;
 pub mod face_labels;
@@ -17,6 +19,7 @@ pub mod optimal_1d;
 pub mod points;
 pub mod seeded;
 
+pub use auto_k::{choose_k, total_inertia, AutoK};
 pub use cleanup::{cleanup, DEFAULT_MIN_AREA_FRACTION};
 pub use error::Error;
 pub use face_labels::{face_labels, triangle_labels};
