@@ -102,14 +102,103 @@ impl RayBackend {
     }
 }
 
+/// K: a number of parts, or `auto` (chosen in step 2 from u*: see [`Params::k_penalty`]).
+/// Spelled as a number or the string `"auto"` in manifests and records, `-k 5` / `-k auto`
+/// on the command line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KChoice {
+    /// This many parts.
+    Fixed(usize),
+    /// The K in 2..=`k_max` that minimises the penalised k-means cost
+    /// ([`cluster::choose_k`]).
+    Auto,
+}
+
+impl KChoice {
+    /// The number, when fixed.
+    pub fn fixed(self) -> Option<usize> {
+        match self {
+            KChoice::Fixed(k) => Some(k),
+            KChoice::Auto => None,
+        }
+    }
+}
+
+impl std::fmt::Display for KChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            KChoice::Fixed(k) => write!(f, "{k}"),
+            KChoice::Auto => f.write_str("auto"),
+        }
+    }
+}
+
+impl std::str::FromStr for KChoice {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        if s == "auto" {
+            return Ok(KChoice::Auto);
+        }
+        s.parse::<usize>()
+            .map(KChoice::Fixed)
+            .map_err(|_| format!("expected a number of parts or 'auto', got '{s}'"))
+    }
+}
+
+impl Serialize for KChoice {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> std::result::Result<S::Ok, S::Error> {
+        match self {
+            KChoice::Fixed(k) => s.serialize_u64(*k as u64),
+            KChoice::Auto => s.serialize_str("auto"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for KChoice {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = KChoice;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number of parts or \"auto\"")
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<KChoice, E> {
+                usize::try_from(v)
+                    .map(KChoice::Fixed)
+                    .map_err(|_| E::custom(format!("k = {v} is too large")))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<KChoice, E> {
+                u64::try_from(v)
+                    .map_err(|_| E::custom(format!("k must be positive, got {v}")))
+                    .and_then(|v| self.visit_u64(v))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<KChoice, E> {
+                match v {
+                    "auto" => Ok(KChoice::Auto),
+                    _ => Err(E::custom(format!(
+                        "k must be a number or \"auto\", got \"{v}\""
+                    ))),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
 /// All parameters of one segmentation.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Params {
     /// Shape function.
     pub feature: Feature,
-    /// Number of parts K (default: 4, or the embedded mesh's 3).
-    pub k: Option<usize>,
+    /// Number of parts K (default: 4, or the embedded mesh's 3), or `auto`.
+    pub k: Option<KChoice>,
+    /// `k = "auto"`: the largest K tried (K = 2..=k_max), default 12.
+    pub k_max: usize,
+    /// `k = "auto"`: lambda of the criterion `W(K)/W(1) + lambda K` (the share of u*'s
+    /// total variance a part must explain to be worth adding), default 0.02 (chosen on
+    /// the tuning quarter; see docs/results/README.md).
+    pub k_penalty: f64,
     /// Spectral channels d (default 8; at most `eigs`).
     pub d: Option<usize>,
     /// Eigenpairs computed (k of the paper), default 15.
@@ -168,6 +257,9 @@ impl Default for Params {
         Params {
             feature: Feature::SpectralSdf,
             k: None,
+            k_max: 12,
+            // chosen on the tuning quarter (ids = 1 mod 4), see docs/results/README.md
+            k_penalty: 0.02,
             d: None,
             eigs: 15,
             affinity_sigma: 0.5,
@@ -206,6 +298,8 @@ pub const DEFAULT_D: usize = 8;
 pub const NAMES: &[&str] = &[
     "feature",
     "k",
+    "k_max",
+    "k_penalty",
     "d",
     "eigs",
     "affinity_sigma",
@@ -297,13 +391,14 @@ impl Params {
     }
 
     /// K in force for a mesh: seeded clustering takes it from the seeds; otherwise
-    /// `k_override` (e.g. the benchmark's k_mode), then `self.k`, then `fallback`
-    /// ([`DEFAULT_K`], or the embedded mesh's own).
+    /// `k_override` (e.g. the benchmark's k_mode), then a fixed `self.k`, then `fallback`
+    /// ([`DEFAULT_K`], or the embedded mesh's own). With `k = "auto"` and no override this
+    /// is only the fallback: step 2 chooses K ([`Params::k_auto`]).
     ///
     /// # Errors
     /// [`Error::Param`] when seeded clustering is asked for another K than it has seeds.
     pub fn k_for(&self, k_override: Option<usize>, fallback: usize) -> Result<usize> {
-        let asked = k_override.or(self.k);
+        let asked = k_override.or(self.k.and_then(KChoice::fixed));
         if self.method() == Method::Seeded {
             let n = self.seeds.len();
             return match asked {
@@ -316,15 +411,21 @@ impl Params {
         Ok(asked.unwrap_or(fallback))
     }
 
+    /// Whether step 2 chooses K: `k = "auto"` and no `k_override`.
+    pub fn k_auto(&self, k_override: Option<usize>) -> bool {
+        k_override.is_none() && self.k == Some(KChoice::Auto)
+    }
+
     /// These parameters with every mode-dependent default filled in (alpha, d, method,
-    /// clean-up) and K set to `k`: what JSON records and provenance files hold.
+    /// clean-up) and K set to `k` (`k = "auto"` stays `auto` when `k` is `None`; the chosen
+    /// K is recorded beside the parameters): what JSON records and provenance files hold.
     ///
     /// `d` is the spectral channel count in force (whether or not the mode reads it), and
     /// for `spectral+sdf` an alpha that was not given stays `None`: each part then uses its
     /// own mode's default.
     pub fn effective(&self, k: Option<usize>) -> Params {
         Params {
-            k: k.or(self.k),
+            k: k.map(KChoice::Fixed).or(self.k),
             d: Some(self.d.unwrap_or(DEFAULT_D).min(self.eigs)),
             alpha: match self.feature {
                 Feature::SpectralSdf => self.alpha,
@@ -404,10 +505,29 @@ impl Params {
                 return bad(format!("{} must be a finite number, got {v}", flag(n)));
             }
         }
-        if let Some(k) = self.k {
+        if let Some(KChoice::Fixed(k)) = self.k {
             if k == 0 || k > 1000 {
                 return bad(format!("-k must be between 1 and 1000, got {k}"));
             }
+        }
+        if !(2..=1000).contains(&self.k_max) {
+            return bad(format!(
+                "--k-max must be between 2 and 1000, got {}",
+                self.k_max
+            ));
+        }
+        if !(self.k_penalty.is_finite() && self.k_penalty > 0.0 && self.k_penalty < 1.0) {
+            return bad(format!(
+                "--k-penalty must be in (0, 1), got {}",
+                self.k_penalty
+            ));
+        }
+        if self.k == Some(KChoice::Auto) && self.method() == Method::Seeded {
+            return bad(
+                "-k auto chooses K by clustering; --method seeded makes one part per seed \
+                 (drop -k, or use --method kmeans/dp)"
+                    .into(),
+            );
         }
         if self.eigs == 0 || self.eigs > 200 {
             return bad(format!(
@@ -594,7 +714,7 @@ mod tests {
         assert_eq!(
             (e.k, e.d, e.alpha, e.method, e.cleanup),
             (
-                Some(5),
+                Some(KChoice::Fixed(5)),
                 Some(8),
                 Some(1.0),
                 Some(Method::Dp),
@@ -605,6 +725,59 @@ mod tests {
         for n in NAMES {
             assert!(!v[*n].is_null(), "{n} is null in the effective record");
         }
+    }
+
+    #[test]
+    fn k_reads_a_number_or_auto_and_refuses_the_rest() {
+        let p: Params = toml::from_str("k = \"auto\"\nk_max = 8").unwrap();
+        assert_eq!((p.k, p.k_max), (Some(KChoice::Auto), 8));
+        assert!(p.k_auto(None) && !p.k_auto(Some(3)));
+        assert_eq!(p.k_for(Some(3), 4).unwrap(), 3);
+        let p: Params = toml::from_str("k = 5").unwrap();
+        assert_eq!(p.k, Some(KChoice::Fixed(5)));
+        assert!(toml::from_str::<Params>("k = \"many\"").is_err());
+        assert!(toml::from_str::<Params>("k = -2").is_err());
+        assert_eq!("auto".parse::<KChoice>(), Ok(KChoice::Auto));
+        assert_eq!("7".parse::<KChoice>(), Ok(KChoice::Fixed(7)));
+        assert!("x".parse::<KChoice>().is_err());
+        // records spell it as manifests do
+        let v = serde_json::to_value(Params {
+            k: Some(KChoice::Auto),
+            ..Params::default()
+        })
+        .unwrap();
+        assert_eq!(v["k"], "auto");
+        assert_eq!(Params::default().effective(Some(4)).k, Some(KChoice::Fixed(4)));
+        let auto = Params {
+            k: Some(KChoice::Auto),
+            ..Params::default()
+        };
+        assert_eq!(auto.effective(None).k, Some(KChoice::Auto));
+    }
+
+    #[test]
+    fn auto_k_settings_are_checked() {
+        let bad = |p: Params| p.validate().unwrap_err().to_string();
+        let auto = Params {
+            k: Some(KChoice::Auto),
+            ..Params::default()
+        };
+        let e = bad(Params {
+            k_max: 1,
+            ..auto.clone()
+        });
+        assert!(e.contains("--k-max must be between 2 and 1000, got 1"), "{e}");
+        let e = bad(Params {
+            k_penalty: 0.0,
+            ..auto.clone()
+        });
+        assert!(e.contains("--k-penalty must be in (0, 1)"), "{e}");
+        let e = bad(Params {
+            method: Some(Method::Seeded),
+            seeds: vec![1, 2],
+            ..auto
+        });
+        assert!(e.contains("-k auto chooses K by clustering"), "{e}");
     }
 
     #[test]

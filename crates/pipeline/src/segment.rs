@@ -5,7 +5,8 @@ use crate::error::{Error, Result};
 use crate::meta::{SolveMeta, StageMeta};
 use crate::params::{Params, DEFAULT_K};
 pub use crate::stages::Timing;
-use crate::stages::{self, MeshInput, OnStage, Run, Stage};
+use crate::params::KChoice;
+use crate::stages::{self, KAuto, MeshInput, OnStage, Run, Stage};
 use artifact::{Artifact, Payload};
 use std::path::Path;
 
@@ -13,8 +14,10 @@ use std::path::Path;
 pub struct Segmentation {
     /// Input.
     pub input: MeshInput,
-    /// K used.
+    /// K used (with `k = "auto"`, the chosen one).
     pub k: usize,
+    /// How K was chosen, with `k = "auto"`.
+    pub k_auto: Option<KAuto>,
     /// The parameters in force, every mode-dependent default filled in and K set.
     pub params: Params,
     /// The shape function f (per-vertex channels).
@@ -44,7 +47,8 @@ impl Segmentation {
 
 /// Runs every stage for one mesh. K is [`Params::k_for`]`(k, fallback)`: `k` overrides
 /// `params.k` (e.g. the benchmark's k_mode); `fallback` is used when neither is set
-/// ([`DEFAULT_K`] when `None`). `on_stage` sees each stage as it finishes.
+/// ([`DEFAULT_K`] when `None`); with `params.k = "auto"` and no `k`, step 2 chooses K
+/// ([`Segmentation::k_auto`]). `on_stage` sees each stage as it finishes.
 ///
 /// # Errors
 /// One line naming the mesh and the failing stage, or the bad parameter.
@@ -57,50 +61,111 @@ pub fn segment(
     on_stage: Option<OnStage>,
 ) -> Result<Segmentation> {
     params.validate()?;
-    let k = params.k_for(k, fallback.unwrap_or(DEFAULT_K))?;
-    let (done, f, sdf, timings, warnings) = {
-        let mut run = Run::new(cache, &input, params, k);
-        if let Some(f) = on_stage {
-            run = run.observe(f);
-        }
-        run.get(Stage::Labels)?;
-        let warnings = stages::warnings(&run);
-        let f = stages::shape_function(&run, params)?;
-        let sdf = match run.artifact(Stage::Sdf) {
-            Some(a) => Some(
-                stages::sdf_field(a, artifact::Domain::Vertex, stages::SdfValue::Raw)?
-                    .channel(0)
-                    .to_vec(),
-            ),
-            None => None,
+    // an override (k_mode, a swept K) replaces `auto`
+    let p = match k {
+        Some(k) if params.k == Some(KChoice::Auto) => Params {
+            k: Some(KChoice::Fixed(k)),
+            ..params.clone()
+        },
+        _ => params.clone(),
+    };
+    let k = p.k_for(k, fallback.unwrap_or(DEFAULT_K))?;
+    let mut run = Run::new(cache, &input, &p, k);
+    if let Some(f) = on_stage {
+        run = run.observe(f);
+    }
+    run.get(Stage::Labels)?;
+    let s = collect(&run, &p, input.clone())?;
+    Ok(s)
+}
+
+/// Every K of `ks` for one mesh: step 1 once, then step 2 per K (`--k-range`). Each
+/// result is bit for bit the one [`segment`] gives with that K, and its name is
+/// `NAME.kK` (so its files are `NAME.k3.seg`, `NAME.k3.ply`, ...).
+///
+/// # Errors
+/// As [`segment`]; [`crate::Error::Param`] for an empty range or seeded clustering, which
+/// takes K from its seeds.
+pub fn segment_ks(
+    input: MeshInput,
+    params: &Params,
+    ks: &[usize],
+    cache: &Cache,
+    on_stage: Option<OnStage>,
+) -> Result<Vec<Segmentation>> {
+    params.validate()?;
+    if params.method() == crate::params::Method::Seeded {
+        return Err(Error::Param(
+            "--k-range: --method seeded takes K from its seeds".into(),
+        ));
+    }
+    let Some(&k0) = ks.first() else {
+        return Err(Error::Param("--k-range: no K to run".into()));
+    };
+    let p = Params {
+        k: Some(KChoice::Fixed(k0)),
+        ..params.clone()
+    };
+    let mut first = Run::new(cache, &input, &p, k0);
+    if let Some(f) = on_stage {
+        first = first.observe(f);
+    }
+    first.get(Stage::Solve)?;
+    let mut out = Vec::new();
+    for &k in ks {
+        let pk = Params {
+            k: Some(KChoice::Fixed(k)),
+            ..params.clone()
         };
-        let take = |s: Stage| run.artifact(s).cloned();
-        let done = (
-            take(Stage::Curvature),
-            take(Stage::Solve),
-            take(Stage::Cluster),
-            take(Stage::Labels),
-        );
-        (done, f, sdf, run.timings().to_vec(), warnings)
+        let mut run = first.with_k(k);
+        run.get(Stage::Labels)?;
+        let mut s = collect(&run, &pk, input.clone())?;
+        s.input.name = format!("{}.k{k}", input.name);
+        out.push(s);
+    }
+    Ok(out)
+}
+
+/// The segmentation a finished run (through `labels`) holds.
+fn collect(run: &Run, p: &Params, input: MeshInput) -> Result<Segmentation> {
+    let warnings = stages::warnings(run);
+    let f = stages::shape_function(run, p)?;
+    let sdf = match run.artifact(Stage::Sdf) {
+        Some(a) => Some(
+            stages::sdf_field(a, artifact::Domain::Vertex, stages::SdfValue::Raw)?
+                .channel(0)
+                .to_vec(),
+        ),
+        None => None,
     };
     let internal =
         |what: &str| Error::stage(&input.source, "segment", format!("internal: no {what}"));
-    let (h, Some(u), Some(cl), Some(lab)) = done else {
+    let take = |s: Stage| run.artifact(s).cloned();
+    let (h, Some(u), Some(cl), Some(lab)) = (
+        take(Stage::Curvature),
+        take(Stage::Solve),
+        take(Stage::Cluster),
+        take(Stage::Labels),
+    ) else {
         return Err(internal("artifacts"));
     };
     let (Payload::Labels(vl), Payload::Labels(fl)) = (cl.payload, lab.payload) else {
         return Err(internal("labels"));
     };
+    let k = run.k();
+    let k_auto = run.k_auto().cloned();
     Ok(Segmentation {
         k,
-        params: params.effective(Some(k)),
+        // `auto` stays `auto` in the record; the chosen K is beside it
+        params: p.effective(if k_auto.is_some() { None } else { Some(k) }),
+        k_auto,
         f,
         h,
         sdf,
         vertex_labels: vl.labels,
         face_labels: fl.labels,
         u,
-        timings,
+        timings: run.timings().to_vec(),
         warnings,
         input,
     })
@@ -288,6 +353,7 @@ pub fn write_outputs(
             "vertices": mesh.n_vertices(),
             "faces": mesh.n_input_faces,
             "k": s.k,
+            "k_auto": s.k_auto,
             "segments": evaluate::segment_count(&s.face_labels),
             "params": s.params,
             "alpha_by_part": s.params.alpha_by_part(),

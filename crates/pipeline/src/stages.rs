@@ -16,7 +16,7 @@
 use crate::cache::{Cache, StageKey};
 use crate::error::{Error, Result};
 use crate::meta::{ClusterMeta, LabelsMeta, NoMeta, SdfMeta, SolveMeta, SpectraMeta, StageMeta};
-use crate::params::{flag, show, Cleanup, Feature, Method, Params, RayBackend};
+use crate::params::{flag, show, Cleanup, Feature, KChoice, Method, Params, RayBackend};
 use artifact::{Artifact, Domain, Eigen, Field, Labels, Payload, Sparse};
 use mesh_io::{Mesh, VertexGraph};
 use serde_json::json;
@@ -25,6 +25,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// An input mesh, its names and the digest every downstream cache key starts from.
+#[derive(Clone)]
 pub struct MeshInput {
     /// Output name (file stem): `NAME.seg`, `NAME.ply`, ...
     pub name: String,
@@ -214,6 +215,9 @@ impl Stage {
             }
             Stage::Cluster => {
                 let mut v = vec!["k", "method"];
+                if p.k == Some(KChoice::Auto) {
+                    v.extend(["k_max", "k_penalty"]);
+                }
                 if p.feature == Feature::SpectralSdf {
                     v.push("sdf_weight");
                 }
@@ -292,6 +296,9 @@ pub fn check_applicable(
                 "it is read by --scheme pfb and exact only, and --scheme is irls".to_string()
             }
             "min_area" => "the clean-up is none".to_string(),
+            "k_max" | "k_penalty" if p.k != Some(KChoice::Auto) => {
+                "it is read by -k auto only, and K is fixed".to_string()
+            }
             "d" => "it counts spectral channels, and --feature is sdf".to_string(),
             _ if readers.is_empty() => "no stage reads it".to_string(),
             _ => format!(
@@ -403,6 +410,9 @@ pub struct Run<'a> {
     mesh: &'a MeshInput,
     params: &'a Params,
     k: usize,
+    /// Step 2 chooses K (`k = "auto"`); `k` is then set when `cluster` has run.
+    auto: bool,
+    k_auto: Option<KAuto>,
     given: BTreeMap<Stage, Artifact>,
     done: BTreeMap<Stage, Artifact>,
     graph: Option<VertexGraph>,
@@ -411,19 +421,63 @@ pub struct Run<'a> {
 }
 
 impl<'a> Run<'a> {
-    /// A request on `mesh` with parameters `params` (validated by the caller) and K = `k`.
+    /// A request on `mesh` with parameters `params` (validated by the caller) and K = `k`;
+    /// with `params.k = "auto"`, step 2 chooses K instead (see [`Run::k_auto`]).
     pub fn new(cache: &'a Cache, mesh: &'a MeshInput, params: &'a Params, k: usize) -> Self {
         Run {
             cache,
             mesh,
             params,
             k,
+            auto: params.k_auto(None),
+            k_auto: None,
             given: BTreeMap::new(),
             done: BTreeMap::new(),
             graph: None,
             timings: Vec::new(),
             on_stage: None,
         }
+    }
+
+    /// A request for another, fixed K on the same mesh and parameters that shares
+    /// everything this one has computed or been given upstream of step 2 (so step 1 is
+    /// not computed again, with or without a cache directory): `--k-range`.
+    pub fn with_k(&self, k: usize) -> Run<'a> {
+        let step2 = |s: &Stage| matches!(s, Stage::Cluster | Stage::Labels);
+        let keep = |m: &BTreeMap<Stage, Artifact>| {
+            m.iter()
+                .filter(|(s, _)| !step2(s))
+                .map(|(s, a)| (*s, a.clone()))
+                .collect()
+        };
+        Run {
+            cache: self.cache,
+            mesh: self.mesh,
+            params: self.params,
+            k,
+            auto: false,
+            k_auto: None,
+            given: keep(&self.given),
+            done: keep(&self.done),
+            graph: self.graph.clone(),
+            timings: self
+                .timings
+                .iter()
+                .filter(|t| t.stage != "cluster" && t.stage != "labels")
+                .cloned()
+                .collect(),
+            on_stage: self.on_stage,
+        }
+    }
+
+    /// K in force: the one given, or (after `cluster` ran with `k = "auto"`) the chosen one.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    /// How K was chosen, when `k = "auto"` and `cluster` has run.
+    pub fn k_auto(&self) -> Option<&KAuto> {
+        self.k_auto.as_ref()
     }
 
     /// Reports each finished stage to `f`.
@@ -593,14 +647,21 @@ impl<'a> Run<'a> {
                     .and_then(|a| SdfMeta::of(a).ok())
                     .filter(|s| s.missed_vertices == m.mesh.n_vertices())
                     .map(|_| "the SDF is constant: every ray missed on this open surface");
-                cluster(c, m, self.art(Stage::Solve)?, k, p, why)?
+                if self.auto {
+                    let (art, cached, choice) = cluster_auto(c, m, self.art(Stage::Solve)?, p, why)?;
+                    self.k = choice.k;
+                    self.k_auto = Some(choice);
+                    (art, cached)
+                } else {
+                    cluster(c, m, self.art(Stage::Solve)?, k, p, why)?
+                }
             }
             Stage::Labels => labels(
                 c,
                 m,
                 self.art(Stage::Solve)?,
                 self.art(Stage::Cluster)?,
-                k,
+                self.k,
                 p,
             )?,
         };
@@ -1036,6 +1097,69 @@ fn cluster(
     })
 }
 
+/// How `-k auto` chose K for one mesh: what records, `-v` and the benchmark tables show.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct KAuto {
+    /// The chosen K.
+    pub k: usize,
+    /// The largest K tried: `k_max`, or fewer when u* has fewer distinct points.
+    pub k_max: usize,
+    /// lambda (`k_penalty`).
+    pub penalty: f64,
+    /// The criterion, in words.
+    pub criterion: String,
+    /// `W(K) / W(1)` for K = 1, 2, ..., `k_max` (k-means cost over the total sum of squares).
+    pub cost: Vec<f64>,
+    /// `W(K) / W(1) + lambda K` for the same K; the chosen K minimises it over K >= 2.
+    pub score: Vec<f64>,
+}
+
+/// The criterion of `-k auto`, as records spell it.
+pub const K_AUTO_CRITERION: &str =
+    "argmin over K = 2..k_max of W(K)/W(1) + k_penalty * K (penalised k-means cost, DP-means: Kulis & Jordan 2012)";
+
+/// Stage `cluster` with `k = "auto"`: the cluster stage for every K in 2..=`k_max` (each
+/// its own cache entry, the very entry `-k K` uses, so `-k auto` gives bit for bit the
+/// result of `-k K_auto` and warms the cache for any later K), then
+/// [`cluster::choose_k`] on their costs; returns the chosen K's artifact and the choice.
+/// K stops at the number of distinct points of u* when that is smaller than `k_max`.
+fn cluster_auto(
+    cache: &Cache,
+    m: &MeshInput,
+    u: &Artifact,
+    p: &Params,
+    why_flat: Option<&str>,
+) -> Result<(Artifact, bool, KAuto)> {
+    let err = |e: cluster::Error| Error::stage(&m.source, "cluster", e);
+    let ch = cluster_channels(field(u, m, "cluster")?, p);
+    let w1 = cluster::total_inertia(&ch).map_err(err)?;
+    let distinct = cluster::points::Points::from_channels(&ch)
+        .map_err(err)?
+        .distinct_count();
+    let top = p.k_max.min(distinct).max(2);
+    let mut w = vec![w1];
+    let mut arts = Vec::new();
+    for k in 2..=top {
+        let (a, cached) = cluster(cache, m, u, k, p, why_flat)?;
+        w.push(ClusterMeta::of(&a)?.inertia);
+        arts.push((a, cached));
+    }
+    let a = cluster::choose_k(&w, p.k_penalty).map_err(err)?;
+    let (art, cached) = arts.swap_remove(a.k - 2);
+    Ok((
+        art,
+        cached,
+        KAuto {
+            k: a.k,
+            k_max: top,
+            penalty: p.k_penalty,
+            criterion: K_AUTO_CRITERION.into(),
+            cost: a.cost,
+            score: a.score,
+        },
+    ))
+}
+
 /// Stage `labels`: vertex labels -> per-input-face labels (majority of the triangle's
 /// vertices, ties by the nearest centroid), then the clean-up.
 fn labels(
@@ -1105,7 +1229,8 @@ pub struct StageRequest<'a> {
 }
 
 impl StageRequest<'_> {
-    /// Runs the request on `mesh`: the target's artifact, the warnings and the timings.
+    /// Runs the request on `mesh`: the target's artifact, the warnings, the timings and,
+    /// with `k = "auto"`, how K was chosen.
     ///
     /// # Errors
     /// A given artifact that does not fit ([`Run::give`]), a parameter the request would
@@ -1116,7 +1241,7 @@ impl StageRequest<'_> {
         mesh: &MeshInput,
         params: &Params,
         on_stage: Option<OnStage>,
-    ) -> Result<(Artifact, Vec<String>, Vec<Timing>)> {
+    ) -> Result<(Artifact, Vec<String>, Vec<Timing>, Option<KAuto>)> {
         params.validate()?;
         let k = params.k_for(None, crate::params::DEFAULT_K)?;
         let mut run = Run::new(cache, mesh, params, k);
@@ -1130,7 +1255,12 @@ impl StageRequest<'_> {
         check_applicable(&self.set, &stages, params, flag)?;
         run.get(self.target)?;
         let art = run.art(self.target)?.clone();
-        Ok((art, warnings(&run), run.timings().to_vec()))
+        Ok((
+            art,
+            warnings(&run),
+            run.timings().to_vec(),
+            run.k_auto().cloned(),
+        ))
     }
 }
 
@@ -1222,6 +1352,10 @@ mod tests {
                 method: Some(Method::Seeded),
                 ..Params::default()
             },
+            Params {
+                k: Some(KChoice::Auto),
+                ..Params::default()
+            },
         ];
         for n in crate::params::NAMES {
             assert!(
@@ -1256,6 +1390,15 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("--scheme pfb and exact only"), "{e}");
+        let e = check_applicable(&["k_max"], &all, &p, flag)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("--k-max has no effect here: it is read by -k auto only"), "{e}");
+        let auto = Params {
+            k: Some(KChoice::Auto),
+            ..p.clone()
+        };
+        assert!(check_applicable(&["k_max", "k_penalty"], &all, &auto, flag).is_ok());
         // cluster from a given u*: nothing of step 1 applies
         let only = needed(Stage::Cluster, &p, &[Stage::Solve]);
         let e = check_applicable(&["alpha"], &only, &p, flag)

@@ -336,7 +336,8 @@ fn from_json<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound<'py,
 }
 
 /// Whole segmentation. Returns a dict with face_labels, vertex_labels, f, u, timings,
-/// params, warnings, solver_log, k.
+/// params, warnings, solver_log, k and k_auto (how K was chosen with `k="auto"`, else
+/// None). `k` is a number of parts or `"auto"`.
 #[pyfunction]
 #[pyo3(signature = (v, f, k=None, params=None, cache=None))]
 #[pyo3(name = "segment")]
@@ -344,19 +345,26 @@ fn py_segment<'py>(
     py: Python<'py>,
     v: &Bound<'py, PyAny>,
     f: &Bound<'py, PyAny>,
-    k: Option<i64>,
+    k: Option<&Bound<'py, PyAny>>,
     params: Option<&Bound<'py, PyDict>>,
     cache: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let input = mesh_from(v, f)?;
     let (mut p, _) = params_from(params)?;
     if let Some(k) = k {
-        if k < 1 {
-            return Err(value_error(format!(
-                "-k must be between 1 and 1000, got {k}"
-            )));
-        }
-        p.k = Some(k as usize);
+        p.k = Some(if k.extract::<String>().ok().as_deref() == Some("auto") {
+            pipeline::params::KChoice::Auto
+        } else {
+            let k: i64 = k
+                .extract()
+                .map_err(|_| value_error("k must be an integer or \"auto\""))?;
+            if k < 1 {
+                return Err(value_error(format!(
+                    "-k must be between 1 and 1000, got {k}"
+                )));
+            }
+            pipeline::params::KChoice::Fixed(k as usize)
+        });
         p.validate().map_err(value_error)?;
     }
     let cache = cache_from(cache)?;
@@ -400,6 +408,8 @@ fn py_segment<'py>(
     let log = serde_json::to_value(s.solver_log()).map_err(value_error)?;
     out.set_item("solver_log", from_json(py, &log)?)?;
     out.set_item("k", s.k)?;
+    let ka = serde_json::to_value(&s.k_auto).map_err(value_error)?;
+    out.set_item("k_auto", from_json(py, &ka)?)?;
     Ok(out)
 }
 

@@ -12,7 +12,7 @@ import smcmr
 from conftest import MESH_IDS, humans, uv_sphere
 
 PARAM_NAMES = {
-    "feature", "k", "d", "eigs", "affinity_sigma", "rays", "cone", "ray_backend", "p",
+    "feature", "k", "k_max", "k_penalty", "d", "eigs", "affinity_sigma", "rays", "cone", "ray_backend", "p",
     "alpha", "beta", "boundary_sigma", "tol", "max_iter", "scheme", "outer", "cg_max",
     "method", "restarts", "seed", "seeds", "cleanup", "min_area", "sdf_weight",
 }
@@ -28,6 +28,18 @@ def test_read_mesh_shapes_and_dtypes(bench):
     assert V.dtype == np.float64 and V.ndim == 2 and V.shape[1] == 3
     assert F.dtype == np.int64 and F.ndim == 2 and F.shape[1] == 3
     assert F.min() == 0 and F.max() == V.shape[0] - 1
+
+
+def test_k_auto_picks_k_and_matches_that_fixed_k(bench):
+    V, F = bench
+    a = smcmr.segment(V, F, k="auto")
+    assert a.k_auto is not None and a.k == a.k_auto["k"] and 2 <= a.k <= 12
+    assert a.params["k"] == "auto" and len(a.k_auto["score"]) == a.k_auto["k_max"]
+    b = smcmr.segment(V, F, k=a.k)
+    assert b.k_auto is None
+    assert np.array_equal(a.face_labels, b.face_labels)
+    with pytest.raises(ValueError, match="auto"):
+        smcmr.segment(V, F, k="many")
 
 
 def test_spectral_segmentation_is_its_stages(bench):

@@ -4,7 +4,7 @@
 //! any default here.
 
 use clap::{Args, CommandFactory, Parser, Subcommand};
-use pipeline::params::{Cleanup, Feature, Method, Params, RayBackend, SchemeName};
+use pipeline::params::{Cleanup, Feature, KChoice, Method, Params, RayBackend, SchemeName};
 use std::path::PathBuf;
 
 /// Partition triangle meshes into meaningful parts (SMCMR variational segmentation).
@@ -212,8 +212,36 @@ pub struct SegmentArgs {
     /// Write only the .seg files (no PLY, VTK, PNG, JSON).
     #[arg(long)]
     pub seg_only: bool,
+    /// Every K of A..B (inclusive) at once, step 1 computed once: NAME.kK.seg, NAME.kK.ply, ... per K.
+    #[arg(long, value_parser = k_range_arg, conflicts_with = "k")]
+    pub k_range: Option<Vec<usize>>,
     #[command(flatten)]
     pub params: ParamFlags,
+}
+
+/// Parses `--k-range A..B` (inclusive, 1 <= A <= B <= 1000) into its Ks.
+pub fn k_range_arg(s: &str) -> Result<Vec<usize>, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("expected A..B (e.g. 2..12), got '{s}'"))?;
+    let num = |x: &str| {
+        x.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("expected A..B with whole numbers (e.g. 2..12), got '{s}'"))
+    };
+    let (a, b) = (num(a)?, num(b)?);
+    if a < 1 || b > 1000 {
+        return Err(format!("A..B must lie in 1..1000, got '{s}'"));
+    }
+    if a > b {
+        return Err(format!("A..B needs A <= B, got '{s}'"));
+    }
+    Ok((a..=b).collect())
+}
+
+/// Parses `-k`: a number of parts or `auto`.
+fn k_arg(s: &str) -> Result<KChoice, String> {
+    s.parse()
 }
 
 /// `view`.
@@ -278,6 +306,9 @@ pub struct PsbArgs {
     /// Skip scoring (time the segmentation alone).
     #[arg(long)]
     pub no_eval: bool,
+    /// Every K of A..B (inclusive) instead of k_mode, one result folder per K (kA ... kB); needs --cache (step 1 is computed once and shared through it).
+    #[arg(long, value_parser = k_range_arg, conflicts_with = "k")]
+    pub k_range: Option<Vec<usize>>,
     #[command(flatten)]
     pub params: ParamFlags,
 }
@@ -364,9 +395,15 @@ pub struct SolveFlags {
 /// Flags of step 2 (`cluster`, `labels`).
 #[derive(Args, Debug, Default)]
 pub struct ClusterFlags {
-    /// Number of parts K (seeded clustering: the number of seeds).
-    #[arg(short)]
-    pub k: Option<usize>,
+    /// Number of parts K (seeded clustering: the number of seeds), or auto: the K in 2..--k-max minimising W(K)/W(1) + --k-penalty * K (W: the k-means cost of step 2).
+    #[arg(short, value_parser = k_arg)]
+    pub k: Option<KChoice>,
+    /// -k auto: the largest K tried.
+    #[arg(long)]
+    pub k_max: Option<usize>,
+    /// -k auto: lambda, the share of u*'s total variance a part must explain to be worth adding.
+    #[arg(long)]
+    pub k_penalty: Option<f64>,
     /// Clustering: kmeans | dp (optimal 1-D thresholds, one channel) | seeded (one part per --seeds vertex).
     #[arg(long, value_parser = enum_arg::<Method>)]
     pub method: Option<Method>,
@@ -426,7 +463,7 @@ impl SolveFlags {
 impl ClusterFlags {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; restarts, seed, seeds, min_area, sdf_weight; k, method, cleanup);
+        lay!(p, set, self; restarts, seed, seeds, min_area, sdf_weight, k_max, k_penalty; k, method, cleanup);
     }
 }
 
@@ -552,6 +589,34 @@ mod tests {
         assert!(help("affinity_sigma").ends_with(&format!("[default: {}]", d.affinity_sigma)));
         assert!(help("eigs").ends_with(&format!("[default: {}]", d.eigs)));
         assert!(help("restarts").ends_with(&format!("[default: {}]", d.restarts)));
+        assert!(help("k_max").ends_with(&format!("[default: {}]", d.k_max)));
+        assert!(help("k_penalty").ends_with(&format!("[default: {}]", d.k_penalty)));
+    }
+
+    #[test]
+    fn k_takes_auto_and_k_range_parses_or_explains() {
+        let Cmd::Segment(a) = parse(&["segment", "-k", "auto", "--k-max", "9"]).cmd else {
+            unreachable!()
+        };
+        let (p, set) = a.params.apply();
+        assert_eq!((p.k, p.k_max), (Some(KChoice::Auto), 9));
+        assert_eq!(set, ["k_max", "k"]);
+        assert_eq!(k_range_arg("2..5").unwrap(), vec![2, 3, 4, 5]);
+        assert_eq!(k_range_arg("3..3").unwrap(), vec![3]);
+        for (bad, why) in [
+            ("5..2", "needs A <= B"),
+            ("2-5", "expected A..B"),
+            ("0..3", "must lie in 1..1000"),
+            ("x..3", "whole numbers"),
+        ] {
+            let e = k_range_arg(bad).unwrap_err();
+            assert!(e.contains(why), "{bad}: {e}");
+        }
+        let e = command()
+            .try_get_matches_from(["smcmr", "segment", "-k", "3", "--k-range", "2..4"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cannot be used with"), "{e}");
     }
 
     #[test]
@@ -582,7 +647,7 @@ mod tests {
         let (p, mut set) = a.params.apply();
         assert_eq!(
             (p.k, p.d, p.p, p.boundary_sigma, p.affinity_sigma, p.eigs),
-            (Some(5), Some(3), 0.7, 4.0, 0.3, 9)
+            (Some(KChoice::Fixed(5)), Some(3), 0.7, 4.0, 0.3, 9)
         );
         assert_eq!(
             (p.method, p.cleanup),

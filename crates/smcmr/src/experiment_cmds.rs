@@ -4,6 +4,7 @@
 use crate::args::{CleanArgs, EvaluateArgs, ManifestArg, PsbArgs, RunArgs};
 use crate::cli::{out, Log};
 use pipeline::manifest::{self, Freshness};
+use pipeline::params::KChoice;
 use pipeline::stages;
 use pipeline::{psb, Cache, Error, Result};
 use std::path::{Path, PathBuf};
@@ -70,10 +71,16 @@ pub fn psb(a: PsbArgs, log: &Log) -> Result<()> {
         None => psb::locate(None, Path::new("."))?,
     };
     let k = match p.k {
-        Some(k) => manifest::KSource::Fixed(k),
+        Some(KChoice::Fixed(k)) => manifest::KSource::Fixed(k),
+        Some(KChoice::Auto) => manifest::KSource::Named("auto".into()),
         None => manifest::KSource::Named("k_mode".into()),
     };
-    let m = manifest::Manifest {
+    if a.k_range.is_some() && a.cache.is_none() {
+        return Err(Error::Param(
+            "psb --k-range needs --cache DIR: every K shares step 1 through it".into(),
+        ));
+    }
+    let mut m = manifest::Manifest {
         name: format!("smcmr psb ({:?})", p.feature).to_lowercase(),
         meshes: manifest::Meshes {
             paths: vec![],
@@ -92,6 +99,10 @@ pub fn psb(a: PsbArgs, log: &Log) -> Result<()> {
         },
         set: vec![],
     };
+    // --k-range: one variant per K (folders k2, k3, ...), step 1 shared through the cache
+    if let Some(ks) = &a.k_range {
+        m.sweep_ks(ks);
+    }
     let plan = manifest::plan(m, Path::new("."))?;
     execute(&plan, None, log)
 }

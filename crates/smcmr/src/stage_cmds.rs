@@ -38,6 +38,24 @@ fn log_solver(log: &Log, mesh: &str, logs: &[ChannelLog]) {
     }
 }
 
+/// The `-v` line of `-k auto`: the chosen K and the criterion's scores.
+pub fn log_k_auto(log: &Log, mesh: &str, a: &stages::KAuto) {
+    let scores: Vec<String> = a
+        .score
+        .iter()
+        .enumerate()
+        .skip(1)
+        .map(|(i, s)| format!("{}:{s:.4}", i + 1))
+        .collect();
+    log.v(&format!(
+        "{mesh}: K auto = {} (min over K = 2..{} of W(K)/W(1) + {} K: {})",
+        a.k,
+        a.k_max,
+        a.penalty,
+        scores.join(" ")
+    ));
+}
+
 fn write_art(a: &Artifact, out: &Path, log: &Log) -> Result<()> {
     a.write(out)?;
     log.v(&format!(
@@ -54,9 +72,12 @@ fn stage_request(io: &StageIo, req: StageRequest, params: &Params, log: &Log) ->
     let m = stages::load_mesh(&io.mesh)?;
     let cache = Cache::new(io.cache.as_deref())?;
     let t = Instant::now();
-    let (art, warnings, _) = req.run(&cache, &m, params, log.on_stage())?;
+    let (art, warnings, _, k_auto) = req.run(&cache, &m, params, log.on_stage())?;
     for w in warnings {
         log.info(&format!("warning: {w}"));
+    }
+    if let Some(a) = &k_auto {
+        log_k_auto(log, &m.source, a);
     }
     log.v(&format!(
         "{}: {} in {:.3}s",
@@ -224,24 +245,46 @@ pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
                 input.mesh.n_vertices(),
                 input.mesh.n_input_faces
             ));
-            let s = segment::segment(input, &p, None, fallback, &cache, log.on_stage())?;
-            for w in &s.warnings {
-                log.info(&format!("warning: {w}"));
+            let segs = match &a.k_range {
+                Some(ks) => segment::segment_ks(input, &p, ks, &cache, log.on_stage())?,
+                None => vec![segment::segment(
+                    input,
+                    &p,
+                    None,
+                    fallback,
+                    &cache,
+                    log.on_stage(),
+                )?],
+            };
+            for (j, s) in segs.iter().enumerate() {
+                for w in &s.warnings {
+                    log.info(&format!("warning: {w}"));
+                }
+                if j == 0 {
+                    log_solver(log, &s.input.source, &s.solver_log());
+                }
+                if let Some(ka) = &s.k_auto {
+                    log_k_auto(log, &s.input.source, ka);
+                }
+                segment::write_outputs(&a.out, s, outputs, serde_json::json!({}))?;
             }
-            log_solver(log, &s.input.source, &s.solver_log());
-            segment::write_outputs(&a.out, &s, outputs, serde_json::json!({}))?;
-            Ok(s)
+            Ok(segs)
         });
         match r {
-            Ok(s) => log.info(&format!(
-                "[{}/{total}] {}: {} parts (K = {}) in {:.2}s -> {}",
-                i + 1,
-                s.input.source,
-                evaluate::segment_count(&s.face_labels),
-                s.k,
-                t.elapsed().as_secs_f64(),
-                a.out.join(format!("{}.seg", s.input.name)).display()
-            )),
+            Ok(segs) => {
+                for s in segs {
+                    log.info(&format!(
+                        "[{}/{total}] {}: {} parts (K = {}{}) in {:.2}s -> {}",
+                        i + 1,
+                        s.input.source,
+                        evaluate::segment_count(&s.face_labels),
+                        s.k,
+                        if s.k_auto.is_some() { ", auto" } else { "" },
+                        t.elapsed().as_secs_f64(),
+                        a.out.join(format!("{}.seg", s.input.name)).display()
+                    ))
+                }
+            }
             Err(e) if total == 1 => return Err(e),
             Err(e) => {
                 failed += 1;

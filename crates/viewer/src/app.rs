@@ -18,7 +18,7 @@
 
 use crate::http::{Request, Response};
 use artifact::{Artifact, Domain, Payload};
-use pipeline::params::{Cleanup, Feature, Method, Params};
+use pipeline::params::{Cleanup, Feature, KChoice, Method, Params};
 use pipeline::stages::{self, MeshInput, Run, SdfValue, Stage};
 use pipeline::Cache;
 use serde_json::json;
@@ -164,7 +164,7 @@ impl App {
     /// The state for `cfg` (nothing computed yet).
     ///
     /// # Errors
-    /// [`pipeline::Error::Param`] for no mesh, a Kmax outside 2..=64, seeded clustering,
+    /// [`pipeline::Error::Param`] for no mesh, a Kmax outside 2..=64, seeded clustering, `-k auto`,
     /// or parameters that fail [`Params::validate`].
     pub fn new(cfg: Config) -> pipeline::Result<App> {
         let param = |s: String| Err(pipeline::Error::Param(s));
@@ -183,10 +183,18 @@ impl App {
                     .into(),
             );
         }
+        if cfg.params.k == Some(KChoice::Auto) {
+            return param(
+                "view picks K on its slider; -k auto is for segment, cluster, run and psb \
+                 (give -k N for the slider's first K)"
+                    .into(),
+            );
+        }
         cfg.params.validate()?;
         let k0 = cfg
             .params
             .k
+            .and_then(KChoice::fixed)
             .unwrap_or(pipeline::params::DEFAULT_K)
             .clamp(2, cfg.kmax);
         Ok(App {
@@ -279,7 +287,7 @@ impl App {
             ..self.cfg.params.clone()
         };
         Params {
-            k: Some(k),
+            k: Some(KChoice::Fixed(k)),
             method: Some(m.unwrap_or(base.method())),
             cleanup: Some(c.unwrap_or(base.cleanup())),
             ..base

@@ -179,7 +179,7 @@ fn step_2_through_the_server_equals_segment() {
             feature,
             method: Some(method),
             cleanup: Some(cleanup),
-            k: Some(k),
+            k: Some(pipeline::params::KChoice::Fixed(k)),
             ..Params::default()
         };
         let input = stages::load_mesh(&fixture("snowman.off")).unwrap();
@@ -209,7 +209,7 @@ fn sdf_step_2_equals_segment_too() {
     let p = Params {
         feature: Feature::Sdf,
         rays: 8,
-        k: Some(3),
+        k: Some(pipeline::params::KChoice::Fixed(3)),
         ..Params::default()
     };
     let app = app_with(p.clone());

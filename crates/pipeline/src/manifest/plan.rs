@@ -3,7 +3,7 @@
 
 use super::schema::{KSource, Manifest};
 use crate::error::{Error, Result};
-use crate::params::Params;
+use crate::params::{KChoice, Params};
 use crate::psb;
 use crate::stages::{self, Stage};
 use serde::Serialize;
@@ -79,11 +79,19 @@ fn sweep(m: &Manifest) -> std::result::Result<Vec<Variant>, String> {
                     toml::Value::String(s) => s.clone(),
                     other => other.to_string(),
                 };
-                if key == "k" {
+                if key == "k" && val.as_str() == Some("auto") {
+                    nv.params.k = Some(KChoice::Auto);
+                    nv.params
+                        .validate()
+                        .map_err(|e| format!("[sweep] k = \"auto\": {e}"))?;
+                    nv.k = None;
+                } else if key == "k" {
                     let k = val
                         .as_integer()
                         .filter(|k| *k > 0)
-                        .ok_or_else(|| format!("[sweep] k: {val} is not a positive integer"))?;
+                        .ok_or_else(|| {
+                            format!("[sweep] k: {val} is not a positive integer or \"auto\"")
+                        })?;
                     nv.k = Some(k as usize);
                 } else {
                     let name = if key == "sigma" {
@@ -138,7 +146,7 @@ fn sweep(m: &Manifest) -> std::result::Result<Vec<Variant>, String> {
 ///
 /// # Errors
 /// No meshes, a glob that matches nothing, a missing benchmark, a bad sweep.
-pub fn plan(manifest: Manifest, base: &Path) -> Result<Plan> {
+pub fn plan(mut manifest: Manifest, base: &Path) -> Result<Plan> {
     let mut meshes = Vec::new();
     let mut psb_dir = None;
     if let Some(spec) = &manifest.meshes.psb {
@@ -222,10 +230,22 @@ pub fn plan(manifest: Manifest, base: &Path) -> Result<Plan> {
                     "k = \"k_mode\" needs benchmark meshes (meshes.psb)".into(),
                 ))
             }
+            "k_mode" if manifest.params.k == Some(KChoice::Auto) => {
+                return Err(Error::Manifest(
+                    "k = \"k_mode\" contradicts [params] k = \"auto\": keep one".into(),
+                ))
+            }
             "k_mode" | "params" => {}
+            "auto" => {
+                manifest.params.k = Some(KChoice::Auto);
+                manifest
+                    .params
+                    .validate()
+                    .map_err(|e| Error::Manifest(format!("k = \"auto\": {e}")))?;
+            }
             other => {
                 return Err(Error::Manifest(format!(
-                    "k must be an integer, \"k_mode\" or \"params\", got \"{other}\""
+                    "k must be an integer, \"auto\", \"k_mode\" or \"params\", got \"{other}\""
                 )))
             }
         }
@@ -311,8 +331,12 @@ impl Plan {
             .collect()
     }
 
-    /// K for a mesh under a variant.
+    /// K for a mesh under a variant: the swept K, else none when the variant's
+    /// parameters say `k = "auto"` (step 2 chooses), else the manifest's K source.
     pub fn k_for(&self, v: &Variant, m: &MeshItem) -> Option<usize> {
+        if v.k.is_none() && v.params.k == Some(KChoice::Auto) {
+            return None;
+        }
         v.k.or(match &self.manifest.k {
             KSource::Fixed(k) => Some(*k),
             KSource::Named(s) if s == "k_mode" => m.k_mode,
@@ -374,6 +398,10 @@ mod tests {
         assert!(e("[meshes]\npaths = [\"nope*.off\"]\n").contains("matches no file"));
         assert!(e("[meshes]\npaths = []\n").contains("names no meshes"));
         assert!(e(&format!("k = \"k_mode\"\n{BASE}")).contains("needs benchmark meshes"));
+        assert!(e(&format!("k = \"many\"\n{BASE}")).contains("\"auto\", \"k_mode\""));
+        assert!(e(&format!("{BASE}[sweep]\nk = [\"x\"]\n")).contains("or \"auto\""));
+        assert!(e(&format!("k = \"auto\"\n{BASE}[params]\nmethod = \"seeded\"\nseeds = [1, 2]\n"))
+            .contains("-k auto chooses K by clustering"));
         assert!(e(&format!("{BASE}[params]\nzeta = 1\n")).contains("unknown field"));
     }
 
@@ -417,5 +445,13 @@ mod tests {
         assert_eq!(p.k_for(&p.variants[0], &p.meshes[0]), Some(5));
         let p = plan_of(&format!("k = 5\n{BASE}[sweep]\nk = [2]\n")).unwrap();
         assert_eq!(p.k_for(&p.variants[0], &p.meshes[0]), Some(2));
+        // auto: top level, in [params], or swept beside fixed Ks
+        let p = plan_of(&format!("k = \"auto\"\n{BASE}")).unwrap();
+        assert_eq!(p.variants[0].params.k, Some(KChoice::Auto));
+        assert_eq!(p.k_for(&p.variants[0], &p.meshes[0]), None);
+        let p = plan_of(&format!("k = 5\n{BASE}[sweep]\nk = [3, \"auto\"]\n")).unwrap();
+        assert_eq!(p.k_for(&p.variants[0], &p.meshes[0]), Some(3));
+        assert_eq!(p.variants[1].name, "kauto");
+        assert_eq!(p.k_for(&p.variants[1], &p.meshes[0]), None);
     }
 }

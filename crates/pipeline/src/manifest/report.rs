@@ -90,13 +90,27 @@ fn fmt_scores(s: &evaluate::Scores) -> String {
 pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String> {
     std::fs::create_dir_all(out).map_err(|e| Error::file(out, e))?;
     let head = "1-RI\tHD\tRm\tRf\tGCE\tLCE\tCD";
-    let mut pm = format!("id\tcategory\tk\tsegments\t{head}\tseconds\n");
+    // with `k = "auto"` the K column is the chosen K, beside the benchmark's k_mode
+    let auto = rows.iter().any(|r| r.k_auto);
+    let mut pm = if auto {
+        format!("id\tcategory\tk_auto\tk_mode\tsegments\t{head}\tseconds\n")
+    } else {
+        format!("id\tcategory\tk\tsegments\t{head}\tseconds\n")
+    };
     for r in rows {
+        let k = if auto {
+            format!(
+                "{}\t{}",
+                r.k,
+                r.k_mode.map_or("-".to_string(), |k| k.to_string())
+            )
+        } else {
+            r.k.to_string()
+        };
         pm.push_str(&format!(
-            "{}\t{}\t{}\t{}\t{}\t{:.3}\n",
+            "{}\t{}\t{k}\t{}\t{}\t{:.3}\n",
             r.id,
             r.category,
-            r.k,
             r.segments,
             fmt_opt(r.scores.as_ref()),
             r.seconds
@@ -139,9 +153,25 @@ pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String> {
             }
         }
     }
+    let k_auto = auto.then(|| k_auto_summary(rows)).flatten();
+    if let Some((mean_abs, hist)) = &k_auto {
+        md.push_str(&format!(
+            "\nK chosen automatically: mean |K_auto - k_mode| {mean_abs:.2}.\n\n| K_auto - k_mode | meshes |\n|---|---|\n"
+        ));
+        for (d, n) in hist {
+            md.push_str(&format!("| {d:+} | {n} |\n"));
+        }
+    }
     let mut ts = String::from("stage\tseconds_summed\n");
     for (s, v) in &stage_sums {
         ts.push_str(&format!("{s}\t{v:.2}\n"));
+    }
+    if let Some((mean_abs, hist)) = &k_auto {
+        let mut t = format!("# mean |K_auto - k_mode| {mean_abs:.4}\nk_auto_minus_k_mode\tmeshes\n");
+        for (d, n) in hist {
+            t.push_str(&format!("{d}\t{n}\n"));
+        }
+        mesh_io::write_atomic(&out.join("k_auto.tsv"), t.as_bytes())?;
     }
     for (f, c) in [
         ("per_mesh.tsv", &pm),
@@ -161,8 +191,30 @@ pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String> {
             )
         },
     );
+    let auto_note = k_auto.map_or(String::new(), |(m, _)| {
+        format!(" (K auto: mean |K_auto - k_mode| {m:.2})")
+    });
     Ok(format!(
-        "{label}: {} meshes, mean K {kmean:.2}, segments {segs:.2}, {scores}",
+        "{label}: {} meshes, mean K {kmean:.2}{auto_note}, segments {segs:.2}, {scores}",
         rows.len()
     ))
+}
+
+/// Over the rows whose K was chosen automatically and that have a k_mode: the mean of
+/// |K_auto - k_mode| and the histogram of K_auto - k_mode (difference -> meshes, ascending).
+fn k_auto_summary(rows: &[Row]) -> Option<(f64, Vec<(i64, usize)>)> {
+    let diffs: Vec<i64> = rows
+        .iter()
+        .filter(|r| r.k_auto)
+        .filter_map(|r| r.k_mode.map(|m| r.k as i64 - m as i64))
+        .collect();
+    if diffs.is_empty() {
+        return None;
+    }
+    let mean = diffs.iter().map(|d| d.abs() as f64).sum::<f64>() / diffs.len() as f64;
+    let mut hist = std::collections::BTreeMap::new();
+    for d in diffs {
+        *hist.entry(d).or_insert(0) += 1;
+    }
+    Some((mean, hist.into_iter().collect()))
 }

@@ -19,8 +19,14 @@ pub struct Row {
     pub id: String,
     /// Category.
     pub category: String,
-    /// K used.
+    /// K used (with `k = "auto"`, the chosen K).
     pub k: usize,
+    /// Whether step 2 chose K (`k = "auto"`).
+    #[serde(default)]
+    pub k_auto: bool,
+    /// The benchmark's k_mode, when the mesh has one (to compare an automatic K with).
+    #[serde(default)]
+    pub k_mode: Option<usize>,
     /// Segments in the result.
     pub segments: usize,
     /// Scores against the human segmentations, when there are any.
@@ -102,11 +108,12 @@ pub fn run(
                     let eta = el / n as f64 * (total - n) as f64;
                     let what = match &r {
                         Ok(row) => format!(
-                            "{} {}: {} segments (K {}){}",
+                            "{} {}: {} segments (K {}{}){}",
                             v.name,
                             row.id,
                             row.segments,
                             row.k,
+                            if row.k_auto { " auto" } else { "" },
                             row.scores
                                 .as_ref()
                                 .map_or(String::new(), |s| format!(", 1-RI {:.3}", s.ri_error))
@@ -172,6 +179,8 @@ fn run_item(
         id: m.name.clone(),
         category: m.category.clone(),
         k: s.k,
+        k_auto: s.k_auto.is_some(),
+        k_mode: m.k_mode,
         segments: evaluate::segment_count(&s.face_labels),
         scores,
         seconds,
@@ -209,8 +218,17 @@ struct VariantRecord {
 fn write_provenance(plan: &Plan, shard: Option<Shard>, seconds: f64) -> Result<()> {
     let mut stage_seconds: std::collections::BTreeMap<String, f64> = Default::default();
     let mut digests: std::collections::BTreeMap<String, String> = Default::default();
+    // per variant with `k = "auto"`: the K chosen for each mesh
+    let mut chosen: std::collections::BTreeMap<String, std::collections::BTreeMap<String, usize>> =
+        Default::default();
     for v in &plan.variants {
         for r in read_rows(plan, v)? {
+            if r.k_auto {
+                chosen
+                    .entry(v.name.clone())
+                    .or_default()
+                    .insert(r.id.clone(), r.k);
+            }
             digests.insert(r.id.clone(), r.input_digest.clone());
             for t in &r.timings {
                 *stage_seconds.entry(t.stage.clone()).or_default() += t.seconds;
@@ -232,6 +250,7 @@ fn write_provenance(plan: &Plan, shard: Option<Shard>, seconds: f64) -> Result<(
             k: v.k,
         }).collect::<Vec<_>>(),
         "k": plan.manifest.k,
+        "k_auto_chosen": chosen,
         "meshes": plan.meshes.len(),
         "input_digests": digests,
         "machine": { "hostname": host, "cores": std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1), "os": std::env::consts::OS, "arch": std::env::consts::ARCH, "threads": rayon::current_num_threads() },

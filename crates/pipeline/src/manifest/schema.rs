@@ -85,6 +85,18 @@ pub struct Manifest {
     pub set: Vec<String>,
 }
 
+impl Manifest {
+    /// Sweeps `k` over `ks` (`[sweep] k = [...]`): one variant per K, named `kK`.
+    pub fn sweep_ks(&mut self, ks: &[usize]) {
+        self.sweep.insert(
+            "k".to_string(),
+            ks.iter()
+                .map(|k| toml::Value::Integer(i64::try_from(*k).unwrap_or(i64::MAX)))
+                .collect(),
+        );
+    }
+}
+
 fn default_k() -> KSource {
     KSource::Named("params".into())
 }

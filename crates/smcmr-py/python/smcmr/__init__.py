@@ -79,7 +79,10 @@ class Segmentation:
         Mean curvature H (1 / mesh units) when the run computed it (spectral mode, or
         ``beta > 0``).
     k : int
-        K, the number of parts asked for.
+        K, the number of parts asked for (with ``k="auto"``, the K chosen).
+    k_auto : dict or None
+        With ``k="auto"``: how K was chosen (``k``, ``k_max``, ``penalty``, ``criterion``,
+        ``cost`` = W(K)/W(1) and ``score`` = cost + penalty K for K = 1, 2, ...); else None.
     timings : dict[str, float]
         Wall seconds per stage (``graph``, ``curvature``, ``affinity``, ``spectra``,
         ``sdf``, ``solve``, ``cluster``, ``labels``; stages the run did not need are
@@ -94,7 +97,7 @@ class Segmentation:
         Per-channel solver logs (energy J and relative change per iteration).
     """
 
-    __slots__ = ("face_labels", "vertex_labels", "f", "u", "h", "k", "timings",
+    __slots__ = ("face_labels", "vertex_labels", "f", "u", "h", "k", "k_auto", "timings",
                  "params", "warnings", "solver_log")
 
     def __init__(self, d: Dict[str, Any]) -> None:
@@ -112,7 +115,7 @@ class Segmentation:
                 f"feature={self.params.get('feature')!r})")
 
 
-def segment(V: Any, F: Any, k: Optional[int] = None, feature: Optional[str] = None,
+def segment(V: Any, F: Any, k: Optional[Union[int, str]] = None, feature: Optional[str] = None,
             cache: Optional[PathLike] = None, **params: Any) -> Segmentation:
     """Segments the mesh ``(V, F)`` into ``k`` parts.
 
@@ -122,8 +125,10 @@ def segment(V: Any, F: Any, k: Optional[int] = None, feature: Optional[str] = No
         Vertex positions (mesh units).
     F : array_like, shape (m, 3), int32 or int64
         Triangles as vertex indices ``0 .. n-1``.
-    k : int, optional
-        Number of parts K (1 .. 1000); default 4, as the CLI's ``-k``.
+    k : int or "auto", optional
+        Number of parts K (1 .. 1000); default 4, as the CLI's ``-k``. ``"auto"``: step 2
+        picks K in 2 .. ``k_max`` (parameter, default 12) minimising the penalised k-means
+        cost W(K)/W(1) + ``k_penalty`` K (see the CLI's ``-k auto``).
     feature : {"spectral+sdf", "spectral", "sdf"}, optional
         The shape function f: both (the CLI's default), eigenvectors of the affinity
         Laplacian, or the shape diameter function. ``None``: the CLI's default.

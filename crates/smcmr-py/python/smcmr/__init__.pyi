@@ -26,6 +26,9 @@ class Segmentation:
     h: Optional[npt.NDArray[np.float64]]
     """(n,) mean curvature H in 1 / mesh units, when computed."""
     k: int
+    """K asked for, or (k="auto") the K chosen."""
+    k_auto: Optional[Dict[str, Any]]
+    """k="auto": how K was chosen (k, k_max, penalty, criterion, cost, score); else None."""
     timings: Dict[str, float]
     """Wall seconds per stage."""
     params: Dict[str, Any]
@@ -38,7 +41,7 @@ class Segmentation:
 def segment(
     V: _Floats,
     F: _Ints,
-    k: Optional[int] = None,
+    k: Optional[Union[int, Literal["auto"]]] = None,
     feature: Optional[Literal["spectral+sdf", "spectral", "sdf"]] = None,
     cache: Optional[_Path] = None,
     **params: Any,
