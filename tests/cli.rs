@@ -1006,3 +1006,182 @@ fn the_combined_feature_reuses_both_modes_cached_stages() {
     assert_eq!(count(&c, "solve"), (0, 3), "{c}");
     assert_eq!(count(&c, "cluster"), (1, 0), "{c}");
 }
+
+#[test]
+fn k_auto_and_k_range_agree_with_fixed_k_and_share_step_1() {
+    let d = tmp("autok");
+    let ms = snowman_file(&d);
+    let cache = d.join("cache").display().to_string();
+    let out = |name: &str| d.join(name).display().to_string();
+    let ok = |args: &[&str]| {
+        let o = run(args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+        o
+    };
+    // -k auto: the chosen K is logged (-v), recorded, and is the snowman's three balls
+    let o = ok(&[
+        "-v",
+        "segment",
+        &ms,
+        "-k",
+        "auto",
+        "--cache",
+        &cache,
+        "-o",
+        &out("a"),
+    ]);
+    let e = stderr(&o);
+    assert!(e.contains("K auto = 3 (min over K = 2..12"), "{e}");
+    assert!(e.contains("3 parts (K = 3, auto)"), "{e}");
+    assert_eq!(count(&cache_line(&o), "cluster"), (11, 0), "{e}");
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("a/snow.json")).unwrap()).unwrap();
+    assert_eq!(rec["k"], 3);
+    assert_eq!(rec["k_auto"]["k"], 3);
+    assert_eq!(rec["params"]["k"], "auto");
+    assert_eq!(rec["k_auto"]["score"].as_array().unwrap().len(), 12);
+    // -k 3 is the same result, from the entries -k auto left: step 1 and 2 all cached
+    let o = ok(&[
+        "-v",
+        "segment",
+        &ms,
+        "-k",
+        "3",
+        "--cache",
+        &cache,
+        "-o",
+        &out("f3"),
+    ]);
+    let line = cache_line(&o);
+    assert!(line.starts_with("cache: 0 computed"), "{line}");
+    let bytes = |p: &str| std::fs::read(d.join(p)).unwrap();
+    for ext in ["seg", "vlabels", "ply", "vtp", "obj"] {
+        assert_eq!(
+            bytes(&format!("a/snow.{ext}")),
+            bytes(&format!("f3/snow.{ext}")),
+            "{ext}"
+        );
+    }
+    // the cluster stage alone picks the same K
+    let o = ok(&[
+        "-v",
+        "cluster",
+        &ms,
+        "-k",
+        "auto",
+        "--cache",
+        &cache,
+        "-o",
+        &out("L.art"),
+        "--seg",
+        &out("c.seg"),
+    ]);
+    assert!(stderr(&o).contains("K auto = 3"), "{}", stderr(&o));
+    assert_eq!(bytes("c.seg"), bytes("a/snow.seg"));
+
+    // --k-range without a cache: step 1 once (as many solve/spectra/sdf runs as one K),
+    // step 2 per K, every K's files, each bit for bit the single-K run's
+    let single = ok(&[
+        "-v",
+        "segment",
+        &ms,
+        "-k",
+        "2",
+        "-o",
+        &out("s2"),
+        "--seg-only",
+    ]);
+    let range = ok(&["-v", "segment", &ms, "--k-range", "2..4", "-o", &out("r")]);
+    let (l1, lr) = (cache_line(&single), cache_line(&range));
+    for stage in ["spectra", "sdf", "solve"] {
+        assert_eq!(
+            count(&lr, stage),
+            count(&l1, stage),
+            "{stage}: {lr} vs {l1}"
+        );
+    }
+    assert_eq!(count(&lr, "cluster"), (3, 0), "{lr}");
+    assert_eq!(count(&lr, "labels"), (3, 0), "{lr}");
+    for k in 2..=4 {
+        let f = ok(&[
+            "segment",
+            &ms,
+            "-k",
+            &k.to_string(),
+            "--cache",
+            &cache,
+            "-o",
+            &out(&format!("k{k}")),
+        ]);
+        drop(f);
+        for ext in ["seg", "vlabels", "ply", "vtp", "vtu", "obj", "png"] {
+            assert_eq!(
+                bytes(&format!("r/snow.k{k}.{ext}")),
+                bytes(&format!("k{k}/snow.{ext}")),
+                "K {k} .{ext}"
+            );
+        }
+        let rec: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(d.join(format!("r/snow.k{k}.json"))).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(rec["k"], k);
+    }
+    assert!(!d.join("r/snow.seg").exists());
+
+    // a manifest with k = "auto": K_auto beside k_mode in the per-mesh table, and in provenance
+    let m = write(
+        &d,
+        "m.toml",
+        format!(
+            "k = \"auto\"\n[meshes]\npaths = [\"snow.off\"]\n[output]\ndir = \"runs\"\ncache = \"{cache}\"\nall_outputs = false\n"
+        )
+        .as_bytes(),
+    );
+    ok(&["run", &m]);
+    let pm = std::fs::read_to_string(d.join("runs/base/per_mesh.tsv")).unwrap();
+    assert!(
+        pm.starts_with("id\tcategory\tk_auto\tk_mode\tsegments"),
+        "{pm}"
+    );
+    assert!(pm.contains("snow\t-\t3\t-\t3\t"), "{pm}");
+    let prov = std::fs::read_to_string(d.join("runs/provenance.json")).unwrap();
+    let prov: serde_json::Value = serde_json::from_str(&prov).unwrap();
+    assert_eq!(prov["k_auto_chosen"]["base"]["snow"], 3);
+
+    // bad input: one line, non-zero, no panic
+    fails_with(
+        &run(&[
+            "segment", &ms, "-k", "auto", "--method", "seeded", "--seeds", "1,2",
+        ]),
+        "-k auto chooses K by clustering",
+    );
+    fails_with(
+        &run(&["segment", &ms, "-k", "auto", "--k-max", "1"]),
+        "--k-max must be between 2 and 1000, got 1",
+    );
+    fails_with(
+        &run(&["segment", &ms, "-k", "4", "--k-max", "6"]),
+        "--k-max has no effect here: it is read by -k auto only",
+    );
+    fails_with(
+        &run(&[
+            "segment",
+            &ms,
+            "--k-range",
+            "2..3",
+            "--method",
+            "seeded",
+            "--seeds",
+            "1,2",
+        ]),
+        "--method seeded",
+    );
+    fails_with(&run(&["psb", "--k-range", "2..3"]), "needs --cache");
+    usage_error(&run(&["segment", &ms, "--k-range", "5..2"]), "needs A <= B");
+    usage_error(&run(&["segment", &ms, "-k", "many"]), "'auto'");
+    usage_error(
+        &run(&["segment", &ms, "-k", "3", "--k-range", "2..4"]),
+        "cannot be used with",
+    );
+}

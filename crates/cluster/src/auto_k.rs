@@ -130,11 +130,25 @@ mod tests {
     fn finds_the_number_of_well_separated_blobs() {
         // 2..8 blobs in 3 dimensions (corners of the cube), 2..4 in 2 dimensions, and
         // uneven sizes would not change it: every blob explains >= 1/(2k) of the variance
-        for (k, d) in [(2, 3), (3, 3), (4, 3), (5, 3), (6, 3), (7, 3), (8, 3), (3, 2), (4, 2)] {
+        for (k, d) in [
+            (2, 3),
+            (3, 3),
+            (4, 3),
+            (5, 3),
+            (6, 3),
+            (7, 3),
+            (8, 3),
+            (3, 2),
+            (4, 2),
+        ] {
             for seed in [1, 2] {
                 let ch = blobs(k, 60, d, 0.8, seed);
                 let a = pick(&ch, 12, 0.02);
-                assert_eq!(a.k, k, "{k} blobs in {d}-D (seed {seed}): scores {:?}", a.score);
+                assert_eq!(
+                    a.k, k,
+                    "{k} blobs in {d}-D (seed {seed}): scores {:?}",
+                    a.score
+                );
             }
         }
     }

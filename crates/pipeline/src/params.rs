@@ -747,7 +747,10 @@ mod tests {
         })
         .unwrap();
         assert_eq!(v["k"], "auto");
-        assert_eq!(Params::default().effective(Some(4)).k, Some(KChoice::Fixed(4)));
+        assert_eq!(
+            Params::default().effective(Some(4)).k,
+            Some(KChoice::Fixed(4))
+        );
         let auto = Params {
             k: Some(KChoice::Auto),
             ..Params::default()
@@ -766,7 +769,10 @@ mod tests {
             k_max: 1,
             ..auto.clone()
         });
-        assert!(e.contains("--k-max must be between 2 and 1000, got 1"), "{e}");
+        assert!(
+            e.contains("--k-max must be between 2 and 1000, got 1"),
+            "{e}"
+        );
         let e = bad(Params {
             k_penalty: 0.0,
             ..auto.clone()

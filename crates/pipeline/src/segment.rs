@@ -3,9 +3,9 @@
 use crate::cache::Cache;
 use crate::error::{Error, Result};
 use crate::meta::{SolveMeta, StageMeta};
+use crate::params::KChoice;
 use crate::params::{Params, DEFAULT_K};
 pub use crate::stages::Timing;
-use crate::params::KChoice;
 use crate::stages::{self, KAuto, MeshInput, OnStage, Run, Stage};
 use artifact::{Artifact, Payload};
 use std::path::Path;

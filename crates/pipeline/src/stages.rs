@@ -648,7 +648,8 @@ impl<'a> Run<'a> {
                     .filter(|s| s.missed_vertices == m.mesh.n_vertices())
                     .map(|_| "the SDF is constant: every ray missed on this open surface");
                 if self.auto {
-                    let (art, cached, choice) = cluster_auto(c, m, self.art(Stage::Solve)?, p, why)?;
+                    let (art, cached, choice) =
+                        cluster_auto(c, m, self.art(Stage::Solve)?, p, why)?;
                     self.k = choice.k;
                     self.k_auto = Some(choice);
                     (art, cached)
@@ -1393,7 +1394,10 @@ mod tests {
         let e = check_applicable(&["k_max"], &all, &p, flag)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("--k-max has no effect here: it is read by -k auto only"), "{e}");
+        assert!(
+            e.contains("--k-max has no effect here: it is read by -k auto only"),
+            "{e}"
+        );
         let auto = Params {
             k: Some(KChoice::Auto),
             ..p.clone()

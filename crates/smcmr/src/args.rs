@@ -214,13 +214,17 @@ pub struct SegmentArgs {
     pub seg_only: bool,
     /// Every K of A..B (inclusive) at once, step 1 computed once: NAME.kK.seg, NAME.kK.ply, ... per K.
     #[arg(long, value_parser = k_range_arg, conflicts_with = "k")]
-    pub k_range: Option<Vec<usize>>,
+    pub k_range: Option<KRange>,
     #[command(flatten)]
     pub params: ParamFlags,
 }
 
+/// The Ks of `--k-range A..B`, ascending.
+#[derive(Clone, Debug, PartialEq)]
+pub struct KRange(pub Vec<usize>);
+
 /// Parses `--k-range A..B` (inclusive, 1 <= A <= B <= 1000) into its Ks.
-pub fn k_range_arg(s: &str) -> Result<Vec<usize>, String> {
+pub fn k_range_arg(s: &str) -> Result<KRange, String> {
     let (a, b) = s
         .split_once("..")
         .ok_or_else(|| format!("expected A..B (e.g. 2..12), got '{s}'"))?;
@@ -236,7 +240,7 @@ pub fn k_range_arg(s: &str) -> Result<Vec<usize>, String> {
     if a > b {
         return Err(format!("A..B needs A <= B, got '{s}'"));
     }
-    Ok((a..=b).collect())
+    Ok(KRange((a..=b).collect()))
 }
 
 /// Parses `-k`: a number of parts or `auto`.
@@ -308,7 +312,7 @@ pub struct PsbArgs {
     pub no_eval: bool,
     /// Every K of A..B (inclusive) instead of k_mode, one result folder per K (kA ... kB); needs --cache (step 1 is computed once and shared through it).
     #[arg(long, value_parser = k_range_arg, conflicts_with = "k")]
-    pub k_range: Option<Vec<usize>>,
+    pub k_range: Option<KRange>,
     #[command(flatten)]
     pub params: ParamFlags,
 }
@@ -601,8 +605,16 @@ mod tests {
         let (p, set) = a.params.apply();
         assert_eq!((p.k, p.k_max), (Some(KChoice::Auto), 9));
         assert_eq!(set, ["k_max", "k"]);
-        assert_eq!(k_range_arg("2..5").unwrap(), vec![2, 3, 4, 5]);
-        assert_eq!(k_range_arg("3..3").unwrap(), vec![3]);
+        assert_eq!(k_range_arg("2..5").unwrap().0, vec![2, 3, 4, 5]);
+        assert_eq!(k_range_arg("3..3").unwrap().0, vec![3]);
+        let Cmd::Psb(a) = parse(&["psb", "--k-range", "2..4"]).cmd else {
+            unreachable!()
+        };
+        assert_eq!(a.k_range, Some(KRange(vec![2, 3, 4])));
+        let Cmd::Segment(a) = parse(&["segment", "--k-range", "3..4"]).cmd else {
+            unreachable!()
+        };
+        assert_eq!(a.k_range, Some(KRange(vec![3, 4])));
         for (bad, why) in [
             ("5..2", "needs A <= B"),
             ("2-5", "expected A..B"),

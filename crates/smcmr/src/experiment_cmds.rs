@@ -66,6 +66,11 @@ pub fn evaluate(a: EvaluateArgs) -> Result<()> {
 pub fn psb(a: PsbArgs, log: &Log) -> Result<()> {
     let (p, set) = a.params.apply();
     stages::check_segmentation_flags(&p, &set)?;
+    if a.k_range.is_some() && a.cache.is_none() {
+        return Err(Error::Param(
+            "psb --k-range needs --cache DIR: every K shares step 1 through it".into(),
+        ));
+    }
     let dir = match &a.psb {
         Some(d) => psb::locate(Some(&d.display().to_string()), Path::new("."))?,
         None => psb::locate(None, Path::new("."))?,
@@ -75,11 +80,6 @@ pub fn psb(a: PsbArgs, log: &Log) -> Result<()> {
         Some(KChoice::Auto) => manifest::KSource::Named("auto".into()),
         None => manifest::KSource::Named("k_mode".into()),
     };
-    if a.k_range.is_some() && a.cache.is_none() {
-        return Err(Error::Param(
-            "psb --k-range needs --cache DIR: every K shares step 1 through it".into(),
-        ));
-    }
     let mut m = manifest::Manifest {
         name: format!("smcmr psb ({:?})", p.feature).to_lowercase(),
         meshes: manifest::Meshes {
@@ -101,7 +101,7 @@ pub fn psb(a: PsbArgs, log: &Log) -> Result<()> {
     };
     // --k-range: one variant per K (folders k2, k3, ...), step 1 shared through the cache
     if let Some(ks) = &a.k_range {
-        m.sweep_ks(ks);
+        m.sweep_ks(&ks.0);
     }
     let plan = manifest::plan(m, Path::new("."))?;
     execute(&plan, None, log)

@@ -246,7 +246,7 @@ pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
                 input.mesh.n_input_faces
             ));
             let segs = match &a.k_range {
-                Some(ks) => segment::segment_ks(input, &p, ks, &cache, log.on_stage())?,
+                Some(ks) => segment::segment_ks(input, &p, &ks.0, &cache, log.on_stage())?,
                 None => vec![segment::segment(
                     input,
                     &p,

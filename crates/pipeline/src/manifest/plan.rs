@@ -86,12 +86,9 @@ fn sweep(m: &Manifest) -> std::result::Result<Vec<Variant>, String> {
                         .map_err(|e| format!("[sweep] k = \"auto\": {e}"))?;
                     nv.k = None;
                 } else if key == "k" {
-                    let k = val
-                        .as_integer()
-                        .filter(|k| *k > 0)
-                        .ok_or_else(|| {
-                            format!("[sweep] k: {val} is not a positive integer or \"auto\"")
-                        })?;
+                    let k = val.as_integer().filter(|k| *k > 0).ok_or_else(|| {
+                        format!("[sweep] k: {val} is not a positive integer or \"auto\"")
+                    })?;
                     nv.k = Some(k as usize);
                 } else {
                     let name = if key == "sigma" {
@@ -400,8 +397,10 @@ mod tests {
         assert!(e(&format!("k = \"k_mode\"\n{BASE}")).contains("needs benchmark meshes"));
         assert!(e(&format!("k = \"many\"\n{BASE}")).contains("\"auto\", \"k_mode\""));
         assert!(e(&format!("{BASE}[sweep]\nk = [\"x\"]\n")).contains("or \"auto\""));
-        assert!(e(&format!("k = \"auto\"\n{BASE}[params]\nmethod = \"seeded\"\nseeds = [1, 2]\n"))
-            .contains("-k auto chooses K by clustering"));
+        assert!(e(&format!(
+            "k = \"auto\"\n{BASE}[params]\nmethod = \"seeded\"\nseeds = [1, 2]\n"
+        ))
+        .contains("-k auto chooses K by clustering"));
         assert!(e(&format!("{BASE}[params]\nzeta = 1\n")).contains("unknown field"));
     }
 

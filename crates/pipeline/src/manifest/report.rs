@@ -167,7 +167,8 @@ pub fn write_tables(out: &Path, rows: &[Row], label: &str) -> Result<String> {
         ts.push_str(&format!("{s}\t{v:.2}\n"));
     }
     if let Some((mean_abs, hist)) = &k_auto {
-        let mut t = format!("# mean |K_auto - k_mode| {mean_abs:.4}\nk_auto_minus_k_mode\tmeshes\n");
+        let mut t =
+            format!("# mean |K_auto - k_mode| {mean_abs:.4}\nk_auto_minus_k_mode\tmeshes\n");
         for (d, n) in hist {
             t.push_str(&format!("{d}\t{n}\n"));
         }
