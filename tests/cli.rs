@@ -1114,13 +1114,21 @@ fn k_auto_and_k_range_agree_with_fixed_k_and_share_step_1() {
             &out(&format!("k{k}")),
         ]);
         drop(f);
-        for ext in ["seg", "vlabels", "ply", "vtp", "vtu", "obj", "png"] {
+        for ext in ["seg", "vlabels", "ply", "vtp", "vtu", "mtl", "png"] {
             assert_eq!(
                 bytes(&format!("r/snow.k{k}.{ext}")),
                 bytes(&format!("k{k}/snow.{ext}")),
                 "K {k} .{ext}"
             );
         }
+        // the OBJ names its material file, which carries the K
+        let obj = String::from_utf8(bytes(&format!("r/snow.k{k}.obj"))).unwrap();
+        assert_eq!(
+            obj.replace(&format!("snow.k{k}.mtl"), "snow.mtl")
+                .into_bytes(),
+            bytes(&format!("k{k}/snow.obj")),
+            "K {k} .obj"
+        );
         let rec: serde_json::Value = serde_json::from_str(
             &std::fs::read_to_string(d.join(format!("r/snow.k{k}.json"))).unwrap(),
         )

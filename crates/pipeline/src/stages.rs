@@ -1217,6 +1217,10 @@ pub fn read_artifact(path: &Path) -> Result<Artifact> {
     Ok(Artifact::read(path)?)
 }
 
+/// What a [`StageRequest`] gives: the target's artifact, the warnings, the timings and,
+/// with `k = "auto"`, how K was chosen.
+pub type StageOutput = (Artifact, Vec<String>, Vec<Timing>, Option<KAuto>);
+
 /// A stage subcommand's request: the target stage, the upstream artifacts given as
 /// files, and the parameters the user set explicitly. Resolves the graph, refuses
 /// parameters the request would not read, and computes the target.
@@ -1242,7 +1246,7 @@ impl StageRequest<'_> {
         mesh: &MeshInput,
         params: &Params,
         on_stage: Option<OnStage>,
-    ) -> Result<(Artifact, Vec<String>, Vec<Timing>, Option<KAuto>)> {
+    ) -> Result<StageOutput> {
         params.validate()?;
         let k = params.k_for(None, crate::params::DEFAULT_K)?;
         let mut run = Run::new(cache, mesh, params, k);
