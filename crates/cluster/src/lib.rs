@@ -7,11 +7,13 @@
 //! - [`face_labels()`]: vertex labels to face labels by majority;
 //! - [`crease_refine()`]: boundaries moved onto concave creases by a Potts graph cut
 //!   ([`alpha_expansion`] over [`maxflow`]);
-//! - [`cleanup()`]: connected pieces, small ones merged into their neighbours.
+//! - [`cleanup()`]: connected pieces, small ones merged into their neighbours;
+//! - [`choose_k()`]: K from the k-means costs of K = 1..Kmax (penalised cost, for `-k auto`).
 //!
 //! Channel data is given as `&[Vec<f64>]`: one `Vec` per channel, each of length n.
 
 pub mod alpha_expansion;
+pub mod auto_k;
 pub mod cleanup;
 pub mod crease_refine;
 pub mod error;
@@ -22,6 +24,7 @@ pub mod optimal_1d;
 pub mod points;
 pub mod seeded;
 
+pub use auto_k::{choose_k, total_inertia, AutoK};
 pub use cleanup::{cleanup, DEFAULT_MIN_AREA_FRACTION};
 pub use crease_refine::{crease_refine, Refined};
 pub use error::Error;
