@@ -36,8 +36,10 @@ use mesh_io::Mesh;
 
 /// Convex edges count their angle at this fraction (see the module docs).
 pub const CONVEX_FACTOR: f64 = 0.2;
-/// Cap on the cycles over the labels.
-pub const MAX_CYCLES: usize = 4;
+/// Cycles of expansion moves over the labels: one. On the tuning quarter of the benchmark
+/// a second cycle (which converged every mesh) changed 1-RI / HD by under 0.0005
+/// (0.1197 / 0.1217 with one, 0.1198 / 0.1213 with two or up to four) at twice the time.
+pub const MAX_CYCLES: usize = 1;
 
 /// What [`crease_refine`] did.
 #[derive(Clone, Debug, PartialEq)]

@@ -152,7 +152,9 @@ impl Stage {
             Stage::SdfFaces => 1,
             Stage::Solve => 1,
             Stage::Cluster => 1,
-            Stage::Labels => 3,
+            // 4: the crease refinement runs one cycle of expansions (v3 entries of
+            // `refine = "crease"` ran up to four)
+            Stage::Labels => 4,
         }
     }
 
