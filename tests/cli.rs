@@ -229,6 +229,36 @@ fn count(line: &str, stage: &str) -> (usize, usize) {
 }
 
 #[test]
+fn ply_is_ascii_by_default_and_binary_on_request() {
+    let d = tmp("ply");
+    for (flag, format) in [
+        (None, "ascii"),
+        (Some("--ply-binary"), "binary_little_endian"),
+    ] {
+        let o = d.join(format);
+        let mut args = vec!["segment", "-o", o.to_str().unwrap(), "-q"];
+        args.extend(flag);
+        let r = run(&args);
+        assert!(r.status.success(), "{}", stderr(&r));
+        let ply = std::fs::read(o.join("snowman.ply")).unwrap();
+        let want = format!("ply\nformat {format} 1.0\n");
+        assert!(ply.starts_with(want.as_bytes()), "{format}");
+        // both hold the same mesh and labels
+        let m = mesh_io::ply::parse("snowman.ply", &ply).unwrap();
+        assert_eq!(
+            m.n_triangles(),
+            pipeline::embedded::default_mesh().0.n_triangles()
+        );
+    }
+    let r = run(&["segment", "--seg-only", "--ply-binary"]);
+    assert!(
+        !r.status.success() && stderr(&r).contains("'--ply-binary'"),
+        "{}",
+        stderr(&r)
+    );
+}
+
+#[test]
 fn crease_refine_reruns_only_the_labels_stage() {
     let d = tmp("refine");
     let cache = d.join("cache");

@@ -81,9 +81,19 @@ fn run(dir: &Path) -> Result<(), mesh_io::MeshError> {
     // The same arrays as an UnstructuredGrid, which meshio reads (it has no .vtp reader).
     let vtu = mesh_io::vtu::to_bytes(&mesh, &point_data, &cell_data)?;
     mesh_io::write_atomic(&dir.join("octa.vtu"), &vtu)?;
-    let ply =
-        mesh_io::ply::to_bytes_labelled(&mesh, Some(&VERTEX_LABELS), &FACE_LABELS, &PART_RGB)?;
-    mesh_io::write_atomic(&dir.join("octa.ply"), &ply)?;
+    for (name, enc) in [
+        ("octa.ply", mesh_io::ply::Encoding::Ascii),
+        ("octa.bin.ply", mesh_io::ply::Encoding::BinaryLittleEndian),
+    ] {
+        let ply = mesh_io::ply::to_bytes_labelled(
+            &mesh,
+            Some(&VERTEX_LABELS),
+            &FACE_LABELS,
+            &PART_RGB,
+            enc,
+        )?;
+        mesh_io::write_atomic(&dir.join(name), &ply)?;
+    }
     let obj = mesh_io::obj::to_parts(&mesh, &FACE_LABELS, Some(("octa.mtl", &PART_RGB)))?;
     mesh_io::write_atomic(&dir.join("octa.obj"), obj.obj.as_bytes())?;
     if let Some(mtl) = obj.mtl {

@@ -8,7 +8,7 @@
 use crate::error::MeshError;
 use crate::Mesh;
 use ply_rs_bw::parser::{Parser, Reader};
-use ply_rs_bw::ply::{DefaultElement, Encoding, Property};
+use ply_rs_bw::ply::{DefaultElement, Encoding as PlyRsEncoding, Property};
 
 fn num(p: &Property) -> Option<f64> {
     Some(match p {
@@ -59,7 +59,7 @@ pub fn parse(file: &str, bytes: &[u8]) -> Result<Mesh, MeshError> {
         .read_header(&mut reader)
         .map_err(|e| MeshError::invalid(file, format!("bad PLY header: {e}")))?;
     // Never trust counts: every element takes at least one byte (two in ascii).
-    let per = if header.encoding == Encoding::Ascii {
+    let per = if header.encoding == PlyRsEncoding::Ascii {
         2
     } else {
         1
@@ -183,7 +183,20 @@ pub fn to_bytes(
     ))
 }
 
-/// Serialises a segmented mesh as binary little-endian PLY: `property int label` on the
+/// How [`to_bytes_labelled`] encodes the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Encoding {
+    /// `format ascii 1.0`: read by every PLY reader, face properties included (meshio
+    /// 5.3.5's binary reader cannot read a face element with any property but the
+    /// vertex list, its ASCII reader can). Coordinates are printed as the shortest decimal
+    /// that reads back to the same `float`, so both encodings hold the same values.
+    #[default]
+    Ascii,
+    /// `format binary_little_endian 1.0`: about half the size.
+    BinaryLittleEndian,
+}
+
+/// Serialises a segmented mesh as PLY (`encoding`): `property int label` on the
 /// `face` element (`face_labels[t]` for triangle `t`) and, when given, on the `vertex`
 /// element, plus face colours `part_rgb[face_labels[t]]` (`uchar red green blue`).
 ///
@@ -201,6 +214,7 @@ pub fn to_bytes_labelled(
     vertex_labels: Option<&[u32]>,
     face_labels: &[u32],
     part_rgb: &[[u8; 3]],
+    encoding: Encoding,
 ) -> Result<Vec<u8>, MeshError> {
     let bad = |what: String| Err(MeshError::invalid("<ply writer>", what));
     if face_labels.len() != mesh.n_triangles() {
@@ -236,15 +250,16 @@ pub fn to_bytes_labelled(
             }
         }
     }
-    Ok(write(
-        mesh,
-        &Extras {
-            face_rgb: Some(&face_rgb),
-            vertex_label: vertex_labels,
-            face_label: Some(face_labels),
-            ..Extras::default()
-        },
-    ))
+    let x = Extras {
+        face_rgb: Some(&face_rgb),
+        vertex_label: vertex_labels,
+        face_label: Some(face_labels),
+        ..Extras::default()
+    };
+    Ok(match encoding {
+        Encoding::BinaryLittleEndian => write(mesh, &x),
+        Encoding::Ascii => write_ascii(mesh, &x),
+    })
 }
 
 /// Optional per-element properties of [`write`]; lengths are checked by the callers.
@@ -256,11 +271,11 @@ struct Extras<'a> {
     face_label: Option<&'a [u32]>,
 }
 
-/// Binary little-endian PLY: vertex `x y z [label] [red green blue]`, face
-/// `vertex_indices [label] [red green blue]`.
-fn write(mesh: &Mesh, x: &Extras) -> Vec<u8> {
+/// The header of [`write`] and [`write_ascii`]: vertex `x y z [label] [red green blue]`,
+/// face `vertex_indices [label] [red green blue]`.
+fn header(mesh: &Mesh, x: &Extras, format: &str) -> String {
     const RGB: &str = "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-    let mut h = format!("ply\nformat binary_little_endian 1.0\ncomment written by smcmr\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n", mesh.n_vertices());
+    let mut h = format!("ply\nformat {format} 1.0\ncomment written by smcmr\nelement vertex {}\nproperty float x\nproperty float y\nproperty float z\n", mesh.n_vertices());
     if x.vertex_label.is_some() {
         h.push_str("property int label\n");
     }
@@ -278,7 +293,41 @@ fn write(mesh: &Mesh, x: &Extras) -> Vec<u8> {
         h.push_str(RGB);
     }
     h.push_str("end_header\n");
-    let mut out = h.into_bytes();
+    h
+}
+
+/// ASCII PLY with [`header`]'s properties, one element per line.
+fn write_ascii(mesh: &Mesh, x: &Extras) -> Vec<u8> {
+    use std::fmt::Write;
+    let mut out = header(mesh, x, "ascii");
+    out.reserve(mesh.n_vertices() * 40 + mesh.n_triangles() * 30);
+    // writing to a String cannot fail
+    for (i, v) in mesh.vertices.iter().enumerate() {
+        let _ = write!(out, "{} {} {}", v[0] as f32, v[1] as f32, v[2] as f32);
+        if let Some(l) = x.vertex_label {
+            let _ = write!(out, " {}", l[i]);
+        }
+        if let Some(c) = x.vertex_rgb {
+            let _ = write!(out, " {} {} {}", c[i][0], c[i][1], c[i][2]);
+        }
+        out.push('\n');
+    }
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let _ = write!(out, "3 {} {} {}", tri[0], tri[1], tri[2]);
+        if let Some(l) = x.face_label {
+            let _ = write!(out, " {}", l[t]);
+        }
+        if let Some(c) = x.face_rgb {
+            let _ = write!(out, " {} {} {}", c[t][0], c[t][1], c[t][2]);
+        }
+        out.push('\n');
+    }
+    out.into_bytes()
+}
+
+/// Binary little-endian PLY with [`header`]'s properties.
+fn write(mesh: &Mesh, x: &Extras) -> Vec<u8> {
+    let mut out = header(mesh, x, "binary_little_endian").into_bytes();
     out.reserve(mesh.n_vertices() * 19 + mesh.n_triangles() * 20);
     for (i, v) in mesh.vertices.iter().enumerate() {
         for c in v {
@@ -348,9 +397,44 @@ mod tests {
 
     #[test]
     fn labelled_round_trip_keeps_geometry_labels_and_one_colour_per_part() {
+        for enc in [Encoding::Ascii, Encoding::BinaryLittleEndian] {
+            labelled_round_trip(enc);
+        }
+    }
+
+    #[test]
+    fn ascii_and_binary_hold_the_same_values() {
+        let m = Mesh::from_triangles(
+            vec![
+                [0.1, -1.0 / 3.0, 1e-7],
+                [12345.678, 2.5e-3, -0.0],
+                [f64::from(f32::MAX), 1.0, f64::from(f32::MIN_POSITIVE)],
+            ],
+            vec![[0, 1, 2]],
+        )
+        .unwrap();
+        let pal = [[1u8, 2, 3]];
+        let a = to_bytes_labelled(&m, Some(&[0, 0, 0]), &[0], &pal, Encoding::Ascii).unwrap();
+        let b = to_bytes_labelled(
+            &m,
+            Some(&[0, 0, 0]),
+            &[0],
+            &pal,
+            Encoding::BinaryLittleEndian,
+        )
+        .unwrap();
+        assert!(String::from_utf8(a.clone())
+            .unwrap()
+            .contains("format ascii 1.0"));
+        let (ma, mb) = (parse("a.ply", &a).unwrap(), parse("b.ply", &b).unwrap());
+        assert_eq!(ma, mb);
+        assert_eq!(ma.vertices[0][0], 0.1f32 as f64);
+    }
+
+    fn labelled_round_trip(enc: Encoding) {
         let m = quad();
         let pal = [[10, 20, 30], [200, 100, 0], [1, 2, 3]];
-        let b = to_bytes_labelled(&m, Some(&[0, 1, 1, 0]), &[2, 0], &pal).unwrap();
+        let b = to_bytes_labelled(&m, Some(&[0, 1, 1, 0]), &[2, 0], &pal, enc).unwrap();
         let head =
             String::from_utf8_lossy(&b[..b.windows(10).position(|w| w == b"end_header").unwrap()])
                 .to_string();
@@ -375,7 +459,7 @@ mod tests {
             .map(|e| e["red"].clone())
             .collect();
         assert_eq!(red, vec![Property::UChar(1), Property::UChar(10)]);
-        let without = to_bytes_labelled(&m, None, &[0, 0], &pal).unwrap();
+        let without = to_bytes_labelled(&m, None, &[0, 0], &pal, enc).unwrap();
         assert!(!String::from_utf8_lossy(&without).contains(
             "element vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty int"
         ));
@@ -392,7 +476,9 @@ mod tests {
             (None, &[0, 2][..]),
             (Some(&[0, 0, 0, u32::MAX][..]), &[0, 1][..]),
         ] {
-            let e = to_bytes_labelled(&m, v, f, &pal).unwrap_err().to_string();
+            let e = to_bytes_labelled(&m, v, f, &pal, Encoding::Ascii)
+                .unwrap_err()
+                .to_string();
             assert!(e.starts_with("<ply writer>: "), "{e}");
         }
     }

@@ -186,6 +186,9 @@ pub struct Outputs {
     pub png: bool,
     /// `NAME.json` record.
     pub json: bool,
+    /// Encoding of `NAME.ply` (ASCII by default: meshio cannot read the face labels of a
+    /// binary PLY).
+    pub ply: mesh_io::ply::Encoding,
 }
 
 impl Default for Outputs {
@@ -195,6 +198,7 @@ impl Default for Outputs {
             meshes: true,
             png: true,
             json: true,
+            ply: mesh_io::ply::Encoding::Ascii,
         }
     }
 }
@@ -309,7 +313,13 @@ pub fn write_outputs(
         );
         add(
             "ply",
-            mesh_io::ply::to_bytes_labelled(mesh, Some(&s.vertex_labels), &tri_labels, &pal)?,
+            mesh_io::ply::to_bytes_labelled(
+                mesh,
+                Some(&s.vertex_labels),
+                &tri_labels,
+                &pal,
+                out.ply,
+            )?,
         );
         let Payload::Field(u) = &s.u.payload else {
             return Err(internal("internal: u payload".into()));

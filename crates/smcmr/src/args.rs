@@ -212,6 +212,9 @@ pub struct SegmentArgs {
     /// Write only the .seg files (no PLY, VTK, PNG, JSON).
     #[arg(long)]
     pub seg_only: bool,
+    /// Write NAME.ply as binary little-endian PLY (half the size) instead of ASCII; meshio 5.3.5 cannot read the face labels of a binary PLY.
+    #[arg(long, conflicts_with = "seg_only")]
+    pub ply_binary: bool,
     /// Every K of A..B (inclusive) at once, step 1 computed once: NAME.kK.seg, NAME.kK.ply, ... per K.
     #[arg(long, value_parser = k_range_arg, conflicts_with = "k")]
     pub k_range: Option<KRange>,

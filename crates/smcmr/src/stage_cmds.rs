@@ -208,15 +208,24 @@ pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
     let (p, set) = a.params.apply();
     stages::check_segmentation_flags(&p, &set)?;
     let cache = Cache::new(a.cache.as_deref())?;
+    let ply = if a.ply_binary {
+        mesh_io::ply::Encoding::BinaryLittleEndian
+    } else {
+        mesh_io::ply::Encoding::Ascii
+    };
     let outputs = if a.seg_only {
         Outputs {
             seg: true,
             meshes: false,
             png: false,
             json: false,
+            ply,
         }
     } else {
-        Outputs::default()
+        Outputs {
+            ply,
+            ..Outputs::default()
+        }
     };
     let inputs: Vec<Option<&PathBuf>> = if a.meshes.is_empty() {
         vec![None]

@@ -694,6 +694,7 @@ impl App {
                     Some(&s.vertex_labels),
                     &s.tri_labels,
                     &pal,
+                    mesh_io::ply::Encoding::Ascii,
                 )
                 .map_err(|e| (500, e.to_string()))?,
                 "application/octet-stream",

@@ -55,7 +55,7 @@ def files(tmp_path_factory):
             cwd=ROOT,
             check=True,
         )
-    for name in ["octa.vtp", "octa.vtu", "octa.ply", "octa.obj", "octa.mtl"]:
+    for name in ["octa.vtp", "octa.vtu", "octa.ply", "octa.bin.ply", "octa.obj", "octa.mtl"]:
         assert (d / name).is_file(), f"{name} missing in {d}"
     return d
 
@@ -195,9 +195,19 @@ def test_vtu_and_vtp_carry_the_same_arrays(files):
 # --- PLY ----------------------------------------------------------------------------------
 
 
-def test_trimesh_ply_has_one_colour_per_part_and_integer_labels(files):
+# octa.ply is the default (ASCII) encoding, octa.bin.ply `smcmr segment --ply-binary`'s.
+PLY_FILES = ["octa.ply", "octa.bin.ply"]
+
+
+def test_default_ply_is_ascii(files):
+    assert (files / "octa.ply").read_bytes().startswith(b"ply\nformat ascii 1.0\n")
+    assert (files / "octa.bin.ply").read_bytes().startswith(b"ply\nformat binary_little_endian 1.0\n")
+
+
+@pytest.mark.parametrize("name", PLY_FILES)
+def test_trimesh_ply_has_one_colour_per_part_and_integer_labels(files, name):
     trimesh = pytest.importorskip("trimesh")
-    t = trimesh.load(files / "octa.ply", process=False)
+    t = trimesh.load(files / name, process=False)
     np.testing.assert_array_equal(t.vertices, VERTICES)
     np.testing.assert_array_equal(t.faces, TRIANGLES)
     assert t.visual.kind == "face"
@@ -209,7 +219,8 @@ def test_trimesh_ply_has_one_colour_per_part_and_integer_labels(files):
     assert_integer_equal(raw["vertex"]["data"]["label"], VERTEX_LABELS)
 
 
-def test_vtk_reads_ply_geometry_and_one_colour_per_part(files):
+@pytest.mark.parametrize("name", PLY_FILES)
+def test_vtk_reads_ply_geometry_and_one_colour_per_part(files, name):
     # vtkPLYReader keeps x y z, vertex_indices, red green blue (as the cell array "RGB"),
     # normals, texture coordinates and a face "intensity" (as unsigned char); it drops every
     # other property, so no PLY layout gives VTK the labels: read the .vtp or .vtu for them.
@@ -217,7 +228,7 @@ def test_vtk_reads_ply_geometry_and_one_colour_per_part(files):
     from vtk.util.numpy_support import vtk_to_numpy
 
     r = vtk.vtkPLYReader()
-    r.SetFileName(str(files / "octa.ply"))
+    r.SetFileName(str(files / name))
     r.Update()
     p = r.GetOutput()
     assert (p.GetNumberOfPoints(), p.GetNumberOfCells()) == (6, 8)
@@ -229,17 +240,30 @@ def test_vtk_reads_ply_geometry_and_one_colour_per_part(files):
     assert p.GetCellData().GetArray("label") is None
 
 
-def test_meshio_ply(files):
+def test_meshio_reads_the_default_ply_with_its_labels(files):
+    meshio = pytest.importorskip("meshio")
+    m = meshio.read(files / "octa.ply")
+    np.testing.assert_array_equal(m.points, VERTICES)
+    np.testing.assert_array_equal(m.cells_dict["triangle"], TRIANGLES)
+    assert_integer_equal(m.cell_data["label"][0], FACE_LABELS)
+    assert_integer_equal(m.point_data["label"], VERTEX_LABELS)
+    np.testing.assert_array_equal(
+        np.column_stack([m.cell_data[c][0] for c in ("red", "green", "blue")]), PART_RGB[FACE_LABELS]
+    )
+
+
+def test_meshio_binary_ply(files):
     meshio = pytest.importorskip("meshio")
     try:
-        m = meshio.read(files / "octa.ply")
+        m = meshio.read(files / "octa.bin.ply")
     except TypeError as e:
         # meshio 5.3.5's binary PLY reader (meshio/ply/_ply.py, _read_binary) reads the face
         # element column by column: a list property as num_cells consecutive lists, any
         # other property as one single value ([0], lines 322-326), which Mesh() then rejects
         # ("object of type 'numpy.int32' has no len()"). So a binary PLY can have no face
         # property but vertex_indices, whatever its type or position; only its ASCII reader
-        # takes face properties (after vertex_indices). The .vtu is the file for meshio.
+        # takes face properties (after vertex_indices), which is why the default PLY is
+        # ASCII; `--ply-binary` is for the other readers.
         pytest.xfail(f"meshio {meshio.__version__} binary PLY face properties: {e}")
     np.testing.assert_array_equal(m.points, VERTICES)
     np.testing.assert_array_equal(m.cells_dict["triangle"], TRIANGLES)

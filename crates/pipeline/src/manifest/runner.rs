@@ -86,6 +86,7 @@ pub fn run(
             meshes: false,
             png: false,
             json: true,
+            ..Outputs::default()
         }
     };
     // Work items run on plain scoped threads, not on rayon's pool: the stages use rayon
