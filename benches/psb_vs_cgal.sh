@@ -2,7 +2,9 @@
 # The whole benchmark, side by side in one run on this machine: CGAL 5.5.1's SDF
 # segmentation (cgal_sdf: sdf_values + postprocessing + segmentation_from_sdf_values,
 # K = k_mode, default lambda 0.26, 25 rays; one process per mesh, two at a time on 2 cores)
-# against `smcmr psb` in each mode (all cores). Prints wall seconds and the ratios.
+# against `smcmr psb` (all cores) in the spectral and sdf modes without the crease
+# refinement (as the issues measured them) and in the default mode (spectral+sdf, crease
+# refinement), each from scratch. Prints wall seconds and the ratios.
 #
 # usage: benches/psb_vs_cgal.sh [IDS_FILE]      (default: all ids of meshes.tsv)
 # needs: libcgal-dev libgmp-dev libmpfr-dev libboost-dev for the CGAL program
@@ -26,9 +28,10 @@ t0=$(now)
 sh "$SHARED/tools/cgal_sdf/run_psb.sh" "$CGAL_BIN" "$PSB/off" "$OUT/k.tsv" "$IDS" "$OUT/cgal" "$JOBS" 0.26
 t1=$(now)
 idlist=$(paste -sd, "$IDS")
-"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature spectral -o "$OUT/spectral" > "$OUT/spectral.txt"
+# the two single modes as the issues measured them (before the crease refinement)
+"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature spectral --refine none -o "$OUT/spectral" > "$OUT/spectral.txt"
 t2=$(now)
-"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature sdf -o "$OUT/sdf" > "$OUT/sdf.txt"
+"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature sdf --refine none -o "$OUT/sdf" > "$OUT/sdf.txt"
 t3=$(now)
 # the default mode, from scratch (no cache shared with the two runs above)
 "$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" -o "$OUT/default" > "$OUT/default.txt"
@@ -46,4 +49,5 @@ print(f"CGAL: {cgal:.1f} s wall on the cores given ({cpu:.1f} s CPU summed)")
 for name, a, b in (("spectral", t1, t2), ("sdf", t2, t3), ("default", t3, t4)):
     print(f"smcmr {name}: {b - a:.1f} s wall; CGAL wall / ours = {cgal / (b - a):.2f}x; CGAL CPU sum / our wall = {cpu / (b - a):.2f}x")
     print("   ", open(f"{out}/{name}.txt").read().strip())
+print(f"default / (spectral + sdf) wall = {(t4 - t3) / (t3 - t1):.2f}")
 PY
