@@ -77,8 +77,41 @@ impl Pattern {
         values: &mut [f64],
         x: &mut [f64],
     ) -> Result<(), Error> {
-        let n = m.n();
-        let off = &m.graph.offsets;
+        let llt = self.factor(m.graph, a, values)?;
+        x.copy_from_slice(rhs);
+        llt.solve_in_place(MatMut::from_column_major_slice_mut(x, m.n(), 1));
+        Ok(())
+    }
+
+    /// Solves `(I + L_a) X = B` for the `d` columns of the column-major `x` (holding `B`
+    /// on entry) with one factorisation.
+    pub(crate) fn solve_columns(
+        &self,
+        graph: &VertexGraph,
+        a: &[f64],
+        values: &mut [f64],
+        x: &mut [f64],
+        d: usize,
+    ) -> Result<(), Error> {
+        let llt = self.factor(graph, a, values)?;
+        llt.solve_in_place(MatMut::from_column_major_slice_mut(
+            x,
+            graph.n_vertices(),
+            d,
+        ));
+        Ok(())
+    }
+
+    /// The numeric Cholesky factorisation of `I + L_a` (`values` is scratch of the
+    /// pattern's length).
+    fn factor(
+        &self,
+        graph: &VertexGraph,
+        a: &[f64],
+        values: &mut [f64],
+    ) -> Result<Llt<usize, f64>, Error> {
+        let n = graph.n_vertices();
+        let off = &graph.offsets;
         for l in 0..n {
             let mut d = 1.0;
             for e in off[l]..off[l + 1] {
@@ -89,11 +122,13 @@ impl Pattern {
         }
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &self.col_ptr, None, &self.row_idx);
         let mat = SparseColMatRef::new(sym, values);
-        let llt = Llt::try_new_with_symbolic(self.symbolic.clone(), mat, Side::Lower)
-            .map_err(|e| Error::numerical(format!("sparse Cholesky failed: {e:?}")))?;
-        x.copy_from_slice(rhs);
-        llt.solve_in_place(MatMut::from_column_major_slice_mut(x, n, 1));
-        Ok(())
+        Llt::try_new_with_symbolic(self.symbolic.clone(), mat, Side::Lower)
+            .map_err(|e| Error::numerical(format!("sparse Cholesky failed: {e:?}")))
+    }
+
+    /// Number of stored entries (length of the `values` scratch).
+    pub(crate) fn len(&self) -> usize {
+        self.row_idx.len()
     }
 }
 

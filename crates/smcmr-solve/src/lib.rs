@@ -20,10 +20,16 @@
 //! Compared with the printed update (4.14), the `alpha` term carries no factor 1/2 and the
 //! `beta` term is twice the printed `beta w_lj`.
 //!
+//! With [`Coupling::Joint`] (beyond the paper) the channels are minimised together under
+//! one functional whose sparsity term acts on the joint gradient magnitude
+//! `sqrt(sum_c |grad_w u_c|^2)` ([`joint_energy`](mod@joint_energy), [`joint_solve`]): one
+//! lagged matrix per iteration for all channels, solved as a block.
+//!
 //! Three schemes ([`Scheme`]): the paper's PFB update (4.14), IRLS with warm-started
 //! Jacobi-PCG inner solves (default; early-stopped after 3 outer iterations), and exact
 //! lagged diffusivity with sparse Cholesky inner solves.
 
+mod block_cg;
 mod cg;
 mod diffusivity;
 pub mod energy;
@@ -32,6 +38,8 @@ mod exact;
 pub mod gradient;
 pub mod graph_check;
 mod irls;
+pub mod joint_energy;
+pub mod joint_solve;
 mod model;
 pub mod params;
 mod pfb;
@@ -44,7 +52,8 @@ pub use energy::energy;
 pub use error::Error;
 pub use gradient::{energy_gradient, stationarity_residual};
 pub use graph_check::check_graph;
-pub use params::{Scheme, SolveParams};
+pub use joint_energy::{joint_energy, joint_energy_gradient};
+pub use params::{Coupling, Scheme, SolveParams};
 pub use solve::{solve, ChannelLog, Solution};
 pub use unit_range::scale_to_unit_range;
 pub use variation::{local_variation_sq, regularisation_eps};

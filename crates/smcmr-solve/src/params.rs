@@ -43,6 +43,32 @@ impl Default for Scheme {
     }
 }
 
+/// How the sparsity term treats the `d` channels of `f`.
+///
+/// `Separate` (the paper's model, default): every channel has its own functional (4.1) and
+/// its own regularisation `eps`, minimised independently. `Joint` (beyond the paper): one
+/// functional for all channels whose sparsity term acts on the joint gradient magnitude,
+/// `(alpha/p) sum_l (sum_c |grad_w u_c|_l^2 + eps^2)^(p/2)`, so that channels share their
+/// part boundaries (as colour total variation does); derivation and update in
+/// [`crate::joint_energy`] and [`crate::joint_solve`]. With one channel the two coincide.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Coupling {
+    /// One functional per channel (paper eq. 4.1 channel by channel).
+    #[default]
+    Separate,
+    /// One functional over all channels with the joint gradient magnitude.
+    Joint,
+}
+
+impl Coupling {
+    /// Whether this is the default, [`Coupling::Separate`] (it is then left out of the
+    /// serialised parameters, so cache keys made before the field existed stay valid).
+    pub fn is_separate(&self) -> bool {
+        *self == Coupling::Separate
+    }
+}
+
 /// Parameters of eq. (4.1),
 /// `J(u) = 1/2 |u - f|^2 + (alpha/p) sum_l (|grad_w u_l|^2 + eps^2)^(p/2) +
 /// (beta/2) sum_l c_l |grad_w u_l|^2`, and of the iteration that minimises it.
@@ -81,6 +107,10 @@ pub struct SolveParams {
     /// Relative residual `|f - A u| / |f|` at which an IRLS inner CG stops early, `>= 0`.
     /// Default 1e-10.
     pub cg_tol: f64,
+    /// How channels are coupled. Default [`Coupling::Separate`]; not serialised when
+    /// separate (see [`Coupling::is_separate`]).
+    #[serde(default, skip_serializing_if = "Coupling::is_separate")]
+    pub coupling: Coupling,
 }
 
 impl Default for SolveParams {
@@ -97,6 +127,7 @@ impl Default for SolveParams {
             lambda0: 10.0,
             lambda_decay: 0.9,
             cg_tol: 1e-10,
+            coupling: Coupling::Separate,
         }
     }
 }

@@ -3,7 +3,7 @@
 use crate::graph_check::check_graph;
 use crate::model::{check_beta_factor, Model};
 use crate::weights::{check_field, edge_weights_unchecked};
-use crate::{exact, irls, pfb, Error, Scheme, SolveParams};
+use crate::{exact, irls, joint_solve, pfb, Coupling, Error, Scheme, SolveParams};
 use mesh_io::VertexGraph;
 use rayon::prelude::*;
 
@@ -58,13 +58,15 @@ impl ChannelLog {
 pub struct Solution {
     /// `d` channels of `n` values, units of `f`.
     pub u: Vec<Vec<f64>>,
-    /// One log per channel.
+    /// One log per channel ([`Coupling::Separate`]), or one log for the whole block
+    /// ([`Coupling::Joint`]: `J` is then the joint functional, see [`crate::joint_solve`]).
     pub log: Vec<ChannelLog>,
     /// The edge weights (4.15) used, aligned with `graph.neighbors`.
     pub weights: Vec<f64>,
 }
 
-/// Minimises, independently for every channel `f_c` of `f`, the SMCMR functional (4.1)
+/// With `params.coupling = Separate` (default): minimises, independently for every channel
+/// `f_c` of `f`, the SMCMR functional (4.1)
 /// `J(u) = 1/2 |u - f_c|^2 + (alpha/p) sum_l (|grad_w u_l|^2 + eps^2)^(p/2) +
 /// (beta/2) sum_l c_l |grad_w u_l|^2`
 /// with the weights `w` of [`crate::edge_weights`] computed once from all channels, `eps`
@@ -74,6 +76,11 @@ pub struct Solution {
 /// default (IRLS, 3 outer iterations of at most 100 CG steps) is an early-stopped
 /// minimisation, see [`Scheme`]. Channels run in parallel (rayon); each iteration costs
 /// O(#adjacency entries) except the Cholesky of [`Scheme::Exact`].
+///
+/// With `params.coupling = Joint`: minimises the coupled functional of
+/// [`crate::joint_energy`] over all channels at once (same weights, one `eps` from the joint
+/// variation, same scheme), one block solve per iteration ([`crate::joint_solve`]); the
+/// log then has one entry for the block.
 ///
 /// Shapes: `f` is `d` channels of `n = graph.n_vertices()` values; `beta_factor` has `n`
 /// values. `d = 0` returns an empty solution.
@@ -97,6 +104,14 @@ pub fn solve(
         check_beta_factor(n, c)?;
     }
     let w = edge_weights_unchecked(graph, f, params.sigma);
+    if params.coupling == Coupling::Joint && !f.is_empty() {
+        let (u, log) = joint_solve::run(graph, &w, f, beta_factor, params)?;
+        return Ok(Solution {
+            u,
+            log: vec![log],
+            weights: w,
+        });
+    }
     let pattern = match params.scheme {
         Scheme::Exact if n > 0 && !f.is_empty() => Some(exact::Pattern::new(graph)?),
         _ => None,

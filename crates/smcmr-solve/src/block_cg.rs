@@ -1,0 +1,217 @@
+//! Multi-right-hand-side Jacobi-preconditioned conjugate gradients: `d` systems
+//! `(I + L_a) x_c = rhs_c` with one matrix, advanced together so that every step streams
+//! the matrix (coefficients and neighbour indices) once for all channels.
+//!
+//! Each channel keeps its own CG scalars (step, `beta`, residual, stop), so the iterates
+//! are channel by channel those of the single-right-hand-side [`crate::cg`] loop (bit for
+//! bit: every sum runs over vertices in the same order; tested). This is "several CGs
+//! sharing the matrix pass", not O'Leary's block CG with a shared Krylov space: the latter
+//! couples the channels' search directions and needs d x d solves and deflation when
+//! right-hand sides become dependent, for a step-count gain that the early-stopped IRLS
+//! (a fixed cap of CG steps) would not use. The win here is memory traffic: the solve is
+//! bandwidth-bound, and the vertex-major block reads `x_j` for all channels from one
+//! cache line where `d` separate solves read `a`, the indices and `x_j` `d` times.
+
+use crate::joint_energy::apply_block;
+use mesh_io::VertexGraph;
+
+/// Per channel: CG steps taken and the final relative residual `|rhs_c - A x_c| / |rhs_c|`
+/// (0 for `rhs_c = 0`).
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct BlockCgStats {
+    pub steps: Vec<usize>,
+    pub rel_residual: Vec<f64>,
+    /// `|rhs_c - A x_c|_2` and `|rhs_c|_2`, to combine into block norms.
+    pub residual: Vec<f64>,
+    pub rhs_norm: Vec<f64>,
+}
+
+/// Solves `(I + L_a) x_c = rhs_c` for the `d` channels of the vertex-major blocks `rhs`
+/// and `x` (`x[l * d + c]`), warm-started from `x`, with the shared Jacobi preconditioner
+/// `1 / (1 + sum_j a_lj)`. Channel `c` stops when `|rhs_c - A x_c| <= rtol |rhs_c|`, after
+/// `max_iter` steps, or on a breakdown (`p^T A p <= 0`); the others go on. Every step
+/// decreases each channel's quadratic `1/2 x_c^T A x_c - rhs_c^T x_c`. Cost per step one
+/// pass over the entries (with `d` values per neighbour) plus O(n d).
+pub(crate) fn pcg_block(
+    graph: &VertexGraph,
+    a: &[f64],
+    rhs: &[f64],
+    x: &mut [f64],
+    d: usize,
+    max_iter: usize,
+    rtol: f64,
+) -> BlockCgStats {
+    let n = graph.n_vertices();
+    let off = &graph.offsets;
+    let inv_diag: Vec<f64> = (0..n)
+        .map(|l| 1.0 / (1.0 + a[off[l]..off[l + 1]].iter().sum::<f64>()))
+        .collect();
+    let mut r = vec![0.0; n * d];
+    apply_block(graph, a, x, d, &mut r);
+    for (rl, &bl) in r.iter_mut().zip(rhs) {
+        *rl = bl - *rl;
+    }
+    let mut rhs_norm = vec![0.0; d];
+    let mut rz = vec![0.0; d];
+    let mut rr = vec![0.0; d];
+    let mut z = vec![0.0; n * d];
+    for l in 0..n {
+        for c in 0..d {
+            let i = l * d + c;
+            rhs_norm[c] += rhs[i] * rhs[i];
+            z[i] = r[i] * inv_diag[l];
+            rz[c] += r[i] * z[i];
+            rr[c] += r[i] * r[i];
+        }
+    }
+    for v in rhs_norm.iter_mut().chain(rr.iter_mut()) {
+        *v = v.sqrt();
+    }
+    let mut rn = rr.clone();
+    let target: Vec<f64> = rhs_norm.iter().map(|b| rtol * b).collect();
+    let mut p = z.clone();
+    let mut q = vec![0.0; n * d];
+    let mut steps = vec![0usize; d];
+    let mut active = vec![true; d];
+    let mut step = vec![0.0; d];
+    let mut pq = vec![0.0; d];
+    let mut rz_new = vec![0.0; d];
+    for _ in 0..max_iter {
+        for c in 0..d {
+            if active[c] && (rn[c] <= target[c] || rn[c] == 0.0) {
+                active[c] = false;
+            }
+        }
+        if !active.iter().any(|&x| x) {
+            break;
+        }
+        apply_block(graph, a, &p, d, &mut q);
+        pq.fill(0.0);
+        for l in 0..n {
+            for c in 0..d {
+                pq[c] += p[l * d + c] * q[l * d + c];
+            }
+        }
+        for c in 0..d {
+            if active[c] && (pq[c].is_nan() || pq[c] <= 0.0) {
+                active[c] = false;
+            }
+            step[c] = if active[c] { rz[c] / pq[c] } else { 0.0 };
+        }
+        rz_new.fill(0.0);
+        rr.fill(0.0);
+        for l in 0..n {
+            let dl = inv_diag[l];
+            for c in 0..d {
+                if !active[c] {
+                    continue;
+                }
+                let i = l * d + c;
+                x[i] += step[c] * p[i];
+                let ri = r[i] - step[c] * q[i];
+                r[i] = ri;
+                let zi = ri * dl;
+                z[i] = zi;
+                rz_new[c] += ri * zi;
+                rr[c] += ri * ri;
+            }
+        }
+        for c in 0..d {
+            if !active[c] {
+                continue;
+            }
+            let beta = rz_new[c] / rz[c];
+            for l in 0..n {
+                let i = l * d + c;
+                p[i] = z[i] + beta * p[i];
+            }
+            rz[c] = rz_new[c];
+            rn[c] = rr[c].sqrt();
+            steps[c] += 1;
+        }
+    }
+    let rel_residual = rn
+        .iter()
+        .zip(&rhs_norm)
+        .map(|(r, b)| if *b > 0.0 { r / b } else { 0.0 })
+        .collect();
+    BlockCgStats {
+        steps,
+        rel_residual,
+        residual: rn,
+        rhs_norm,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cg::pcg;
+    use crate::joint_energy::{from_block, to_block};
+    use crate::model::Model;
+    use crate::SolveParams;
+    use rand::{Rng, SeedableRng};
+
+    /// The block solve is, channel by channel, the single-right-hand-side CG (same steps,
+    /// same bits), and its reported residuals are the true ones of the returned block.
+    #[test]
+    fn block_pcg_matches_per_channel_pcg_and_reports_true_residuals() {
+        let mesh = curvature::shapes::icosphere(1.0, 3).unwrap();
+        let g = mesh_io::VertexGraph::new(&mesh);
+        let n = mesh.n_vertices();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let d = 4;
+        let mut f: Vec<Vec<f64>> = (0..d)
+            .map(|_| (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect())
+            .collect();
+        f[3] = vec![0.0; n]; // a zero right-hand side stops at once
+        let w: Vec<f64> = vec![1.0; g.neighbors.len()];
+        let a: Vec<f64> = (0..g.neighbors.len())
+            .map(|_| rng.gen_range(0.0..50.0))
+            .collect();
+        // a symmetric a (the lagged coefficients are symmetric) makes the system SPD
+        let mirror = crate::graph_check::mirror_index(&g);
+        let a: Vec<f64> = (0..a.len()).map(|e| 0.5 * (a[e] + a[mirror[e]])).collect();
+        for (steps, rtol) in [(1, 0.0), (9, 0.0), (100, 0.0), (10_000, 1e-9)] {
+            let x0: Vec<Vec<f64>> = f
+                .iter()
+                .map(|c| c.iter().map(|v| 0.5 * v).collect())
+                .collect();
+            let mut xb = to_block(&x0, n);
+            let fb = to_block(&f, n);
+            let st = pcg_block(&g, &a, &fb, &mut xb, d, steps, rtol);
+            let xs = from_block(&xb, d);
+            for c in 0..d {
+                let m = Model::new_unchecked(&g, &w, &f[c], None, &SolveParams::default());
+                let mut x1 = x0[c].clone();
+                let (s1, rel) = pcg(&m, &a, &f[c], &mut x1, steps, rtol);
+                assert_eq!(st.steps[c], s1, "channel {c}, {steps} steps, rtol {rtol}");
+                assert!(
+                    x1.iter()
+                        .zip(&xs[c])
+                        .all(|(p, q)| p.to_bits() == q.to_bits()),
+                    "channel {c}: block iterate differs from the single solve"
+                );
+                assert_eq!(rel.to_bits(), st.rel_residual[c].to_bits());
+            }
+            // residual check on the block itself: |F - A X| per channel
+            let mut ax = vec![0.0; n * d];
+            apply_block(&g, &a, &xb, d, &mut ax);
+            for c in 0..d {
+                let res: f64 = (0..n)
+                    .map(|l| (fb[l * d + c] - ax[l * d + c]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
+                assert!(
+                    (res - st.residual[c]).abs() <= 1e-9 * res.max(1e-30) + 1e-13,
+                    "channel {c}: {res} vs {}",
+                    st.residual[c]
+                );
+                if rtol > 0.0 {
+                    assert!(res <= 1e-9 * st.rhs_norm[c] + 1e-300, "channel {c}: {res}");
+                }
+            }
+            assert_eq!(st.steps[3], 0);
+        }
+    }
+}
