@@ -10,6 +10,10 @@
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
+/// How step 1 couples the channels of one feature: `separate` (the paper, default) or
+/// `joint` (one functional on the joint gradient magnitude; see [`smcmr_solve::Coupling`]).
+pub use smcmr_solve::Coupling;
+
 /// The error of `--ray-backend embree` in a build without Embree.
 pub const EMBREE_MISSING: &str = "--ray-backend embree: this smcmr was built without Embree; \
      rebuild with `cargo build --release --features embree` (needs Debian's libembree-dev)";
@@ -144,6 +148,11 @@ pub struct Params {
     pub outer: usize,
     /// IRLS conjugate-gradient cap per outer iteration, default 100.
     pub cg_max: usize,
+    /// Channel coupling of step 1, default separate. `joint` minimises one functional whose
+    /// sparsity term acts on `sqrt(sum_c |grad_w u_c|^2)`, so the channels of one feature
+    /// share their boundaries; with `spectral+sdf` it couples the spectral channels only
+    /// (the SDF part is one channel, solved as before; see docs/results/README.md).
+    pub coupling: Coupling,
     /// Clustering method (default: kmeans for spectral, dp for sdf).
     pub method: Option<Method>,
     /// k-means restarts, default 4 (10 scored 0.1892 against 0.1896 on the tuning quarter, at 2.5x the clustering time).
@@ -183,6 +192,7 @@ impl Default for Params {
             scheme: SchemeName::Irls,
             outer: 3,
             cg_max: 100,
+            coupling: Coupling::Separate,
             method: None,
             restarts: 4,
             seed: 1,
@@ -221,6 +231,7 @@ pub const NAMES: &[&str] = &[
     "scheme",
     "outer",
     "cg_max",
+    "coupling",
     "method",
     "restarts",
     "seed",
@@ -524,6 +535,7 @@ impl Params {
             tol: self.tol,
             max_iter: self.max_iter,
             scheme,
+            coupling: self.coupling,
             ..Default::default()
         }
     }
@@ -605,6 +617,27 @@ mod tests {
         for n in NAMES {
             assert!(!v[*n].is_null(), "{n} is null in the effective record");
         }
+    }
+
+    #[test]
+    fn coupling_enters_the_solver_params_only_when_joint() {
+        // separate (the default) serialises as before the field existed, so the solve
+        // stage's cache keys, made from these params, are unchanged
+        let sep = serde_json::to_value(Params::default().solve_params()).unwrap();
+        assert!(sep.get("coupling").is_none(), "{sep}");
+        let joint = Params {
+            coupling: Coupling::Joint,
+            ..Params::default()
+        };
+        let v = serde_json::to_value(joint.solve_params()).unwrap();
+        assert_eq!(v["coupling"], "joint");
+        let p: Params = toml::from_str("coupling = \"joint\"").unwrap();
+        assert_eq!(p.coupling, Coupling::Joint);
+        assert!(toml::from_str::<Params>("coupling = \"both\"").is_err());
+        assert_eq!(
+            Params::default_text("coupling").as_deref(),
+            Some("separate")
+        );
     }
 
     #[test]

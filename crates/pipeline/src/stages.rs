@@ -204,7 +204,8 @@ impl Stage {
                     "scheme",
                 ];
                 if p.feature != Feature::Sdf {
-                    v.push("d");
+                    // the SDF is one channel: nothing to couple
+                    v.extend(["d", "coupling"]);
                 }
                 match p.scheme {
                     crate::params::SchemeName::Irls => v.extend(["outer", "cg_max"]),
@@ -293,6 +294,7 @@ pub fn check_applicable(
             }
             "min_area" => "the clean-up is none".to_string(),
             "d" => "it counts spectral channels, and --feature is sdf".to_string(),
+            "coupling" => "the SDF is one channel, and --feature is sdf".to_string(),
             _ if readers.is_empty() => "no stage reads it".to_string(),
             _ => format!(
                 "it is read by the {} stage, which this run does not compute{}",
@@ -899,7 +901,12 @@ fn solve(
     if let Some(h) = h.filter(|_| p.beta > 0.0) {
         inputs.push(h.header.digest.clone());
     }
-    let sp = p.solve_params();
+    let mut sp = p.solve_params();
+    if p.d() == 1 {
+        // one channel: joint is separate (the same functional), so share its cache entry
+        sp.coupling = smcmr_solve::Coupling::Separate;
+    }
+    // `sp` serialises `coupling` only when joint: separate keys are those made before it
     let key = key(
         Stage::Solve,
         json!({ "feature": p.feature, "d": p.d(), "solve": sp }),
@@ -1274,6 +1281,21 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("-d has no effect here"), "{e}");
+        // one SDF channel: nothing to couple; the spectral modes read --coupling
+        let e = check_applicable(&["coupling"], &all, &sdf, flag)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("--coupling has no effect here") && e.contains("one channel"),
+            "{e}"
+        );
+        for f in [Feature::Spectral, Feature::SpectralSdf] {
+            let q = Params {
+                feature: f,
+                ..Params::default()
+            };
+            assert!(Stage::Solve.reads(&q).contains(&"coupling"));
+        }
         let e = check_applicable(&["restarts"], &all, &sdf, flag)
             .unwrap_err()
             .to_string();

@@ -42,6 +42,15 @@ pub(crate) fn pcg_block(
     rtol: f64,
 ) -> BlockCgStats {
     let n = graph.n_vertices();
+    if d == 0 {
+        let none = Vec::new();
+        return BlockCgStats {
+            steps: Vec::new(),
+            rel_residual: none.clone(),
+            residual: none.clone(),
+            rhs_norm: none,
+        };
+    }
     let off = &graph.offsets;
     let inv_diag: Vec<f64> = (0..n)
         .map(|l| 1.0 / (1.0 + a[off[l]..off[l + 1]].iter().sum::<f64>()))
@@ -76,6 +85,7 @@ pub(crate) fn pcg_block(
     let mut step = vec![0.0; d];
     let mut pq = vec![0.0; d];
     let mut rz_new = vec![0.0; d];
+    let mut beta = vec![0.0; d];
     for _ in 0..max_iter {
         for c in 0..d {
             if active[c] && (rn[c] <= target[c] || rn[c] == 0.0) {
@@ -85,13 +95,7 @@ pub(crate) fn pcg_block(
         if !active.iter().any(|&x| x) {
             break;
         }
-        apply_block(graph, a, &p, d, &mut q);
-        pq.fill(0.0);
-        for l in 0..n {
-            for c in 0..d {
-                pq[c] += p[l * d + c] * q[l * d + c];
-            }
-        }
+        apply_block_dot(graph, a, &p, d, &mut q, &mut pq);
         for c in 0..d {
             if active[c] && (pq[c].is_nan() || pq[c] <= 0.0) {
                 active[c] = false;
@@ -100,34 +104,42 @@ pub(crate) fn pcg_block(
         }
         rz_new.fill(0.0);
         rr.fill(0.0);
-        for l in 0..n {
-            let dl = inv_diag[l];
+        for ((((xl, rl), zl), (pl, ql)), &dl) in x
+            .chunks_exact_mut(d)
+            .zip(r.chunks_exact_mut(d))
+            .zip(z.chunks_exact_mut(d))
+            .zip(p.chunks_exact(d).zip(q.chunks_exact(d)))
+            .zip(&inv_diag)
+        {
             for c in 0..d {
                 if !active[c] {
                     continue;
                 }
-                let i = l * d + c;
-                x[i] += step[c] * p[i];
-                let ri = r[i] - step[c] * q[i];
-                r[i] = ri;
+                xl[c] += step[c] * pl[c];
+                let ri = rl[c] - step[c] * ql[c];
+                rl[c] = ri;
                 let zi = ri * dl;
-                z[i] = zi;
+                zl[c] = zi;
                 rz_new[c] += ri * zi;
                 rr[c] += ri * ri;
             }
         }
         for c in 0..d {
-            if !active[c] {
-                continue;
+            beta[c] = rz_new[c] / rz[c];
+        }
+        for (pl, zl) in p.chunks_exact_mut(d).zip(z.chunks_exact(d)) {
+            for c in 0..d {
+                if active[c] {
+                    pl[c] = zl[c] + beta[c] * pl[c];
+                }
             }
-            let beta = rz_new[c] / rz[c];
-            for l in 0..n {
-                let i = l * d + c;
-                p[i] = z[i] + beta * p[i];
+        }
+        for c in 0..d {
+            if active[c] {
+                rz[c] = rz_new[c];
+                rn[c] = rr[c].sqrt();
+                steps[c] += 1;
             }
-            rz[c] = rz_new[c];
-            rn[c] = rr[c].sqrt();
-            steps[c] += 1;
         }
     }
     let rel_residual = rn
@@ -140,6 +152,34 @@ pub(crate) fn pcg_block(
         rel_residual,
         residual: rn,
         rhs_norm,
+    }
+}
+
+/// `Q = (I + L_a) P` as [`apply_block`], with `pq[c] = p_c . q_c` summed in vertex order
+/// in the same pass.
+fn apply_block_dot(
+    graph: &VertexGraph,
+    a: &[f64],
+    p: &[f64],
+    d: usize,
+    q: &mut [f64],
+    pq: &mut [f64],
+) {
+    let off = &graph.offsets;
+    let nb = &graph.neighbors;
+    pq.fill(0.0);
+    for (l, (ql, pl)) in q.chunks_exact_mut(d).zip(p.chunks_exact(d)).enumerate() {
+        let (lo, hi) = (off[l], off[l + 1]);
+        ql.copy_from_slice(pl);
+        for (&ae, &j) in a[lo..hi].iter().zip(&nb[lo..hi]) {
+            let pj = &p[j as usize * d..(j as usize + 1) * d];
+            for ((qc, &pc), &pjc) in ql.iter_mut().zip(pl).zip(pj) {
+                *qc += ae * (pc - pjc);
+            }
+        }
+        for ((s, &pc), &qc) in pq.iter_mut().zip(pl).zip(ql.iter()) {
+            *s += pc * qc;
+        }
     }
 }
 

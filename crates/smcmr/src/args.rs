@@ -4,7 +4,7 @@
 //! any default here.
 
 use clap::{Args, CommandFactory, Parser, Subcommand};
-use pipeline::params::{Cleanup, Feature, Method, Params, RayBackend, SchemeName};
+use pipeline::params::{Cleanup, Coupling, Feature, Method, Params, RayBackend, SchemeName};
 use std::path::PathBuf;
 
 /// Partition triangle meshes into meaningful parts (SMCMR variational segmentation).
@@ -359,6 +359,9 @@ pub struct SolveFlags {
     /// IRLS conjugate-gradient steps per outer iteration.
     #[arg(long)]
     pub cg_max: Option<usize>,
+    /// Channel coupling: separate (each channel its own functional, as the paper) | joint (one functional on the joint gradient magnitude: channels share boundaries).
+    #[arg(long, value_parser = enum_arg::<Coupling>)]
+    pub coupling: Option<Coupling>,
 }
 
 /// Flags of step 2 (`cluster`, `labels`).
@@ -419,7 +422,7 @@ impl FeatureFlags {
 impl SolveFlags {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; p, beta, boundary_sigma, tol, max_iter, scheme, outer, cg_max; alpha);
+        lay!(p, set, self; p, beta, boundary_sigma, tol, max_iter, scheme, outer, cg_max, coupling; alpha);
     }
 }
 
