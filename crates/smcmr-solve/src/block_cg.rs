@@ -64,11 +64,11 @@ pub(crate) fn pcg_block(
     let mut rz = vec![0.0; d];
     let mut rr = vec![0.0; d];
     let mut z = vec![0.0; n * d];
-    for l in 0..n {
+    for (l, &dl) in inv_diag.iter().enumerate() {
         for c in 0..d {
             let i = l * d + c;
             rhs_norm[c] += rhs[i] * rhs[i];
-            z[i] = r[i] * inv_diag[l];
+            z[i] = r[i] * dl;
             rz[c] += r[i] * z[i];
             rr[c] += r[i] * r[i];
         }

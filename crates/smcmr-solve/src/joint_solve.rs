@@ -142,9 +142,9 @@ fn pfb_step(m: &JointModel<'_>, a: &[f64], v: &[f64], u: &mut [f64], lambda: f64
                 *s += a[e] * vj;
             }
         }
-        for c in 0..d {
+        for (c, &sc) in sum_au.iter().enumerate() {
             let i = l * d + c;
-            u[i] = ((1.0 - lambda) * v[i] + lambda * (m.f[i] + sum_au[c])) / (1.0 + lambda * sum_a);
+            u[i] = ((1.0 - lambda) * v[i] + lambda * (m.f[i] + sc)) / (1.0 + lambda * sum_a);
         }
     }
 }
