@@ -41,6 +41,30 @@ pub(crate) fn pcg_block(
     max_iter: usize,
     rtol: f64,
 ) -> BlockCgStats {
+    // the channel loops are short: with the count known at compile time they unroll and
+    // vectorise (the per-channel arithmetic, hence every bit, is the same either way)
+    macro_rules! fixed {
+        ($($k:literal)*) => {
+            match d {
+                $($k => pcg_block_n::<$k>(graph, a, rhs, x, d, max_iter, rtol),)*
+                _ => pcg_block_n::<0>(graph, a, rhs, x, d, max_iter, rtol),
+            }
+        };
+    }
+    fixed!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+}
+
+/// [`pcg_block`] with `D` channels fixed at compile time (`D = 0`: any `d`).
+fn pcg_block_n<const D: usize>(
+    graph: &VertexGraph,
+    a: &[f64],
+    rhs: &[f64],
+    x: &mut [f64],
+    d: usize,
+    max_iter: usize,
+    rtol: f64,
+) -> BlockCgStats {
+    let d = if D > 0 { D } else { d };
     let n = graph.n_vertices();
     if d == 0 {
         let none = Vec::new();
@@ -95,7 +119,7 @@ pub(crate) fn pcg_block(
         if !active.iter().any(|&x| x) {
             break;
         }
-        apply_block_dot(graph, a, &p, d, &mut q, &mut pq);
+        apply_block_dot::<D>(graph, a, &p, d, &mut q, &mut pq);
         for c in 0..d {
             if active[c] && (pq[c].is_nan() || pq[c] <= 0.0) {
                 active[c] = false;
@@ -104,34 +128,54 @@ pub(crate) fn pcg_block(
         }
         rz_new.fill(0.0);
         rr.fill(0.0);
-        for ((((xl, rl), zl), (pl, ql)), &dl) in x
-            .chunks_exact_mut(d)
-            .zip(r.chunks_exact_mut(d))
-            .zip(z.chunks_exact_mut(d))
-            .zip(p.chunks_exact(d).zip(q.chunks_exact(d)))
-            .zip(&inv_diag)
-        {
-            for c in 0..d {
-                if !active[c] {
-                    continue;
+        if active.iter().all(|&x| x) {
+            for ((((xl, rl), zl), (pl, ql)), &dl) in x
+                .chunks_exact_mut(d)
+                .zip(r.chunks_exact_mut(d))
+                .zip(z.chunks_exact_mut(d))
+                .zip(p.chunks_exact(d).zip(q.chunks_exact(d)))
+                .zip(&inv_diag)
+            {
+                for c in 0..d {
+                    xl[c] += step[c] * pl[c];
+                    let ri = rl[c] - step[c] * ql[c];
+                    rl[c] = ri;
+                    let zi = ri * dl;
+                    zl[c] = zi;
+                    rz_new[c] += ri * zi;
+                    rr[c] += ri * ri;
                 }
-                xl[c] += step[c] * pl[c];
-                let ri = rl[c] - step[c] * ql[c];
-                rl[c] = ri;
-                let zi = ri * dl;
-                zl[c] = zi;
-                rz_new[c] += ri * zi;
-                rr[c] += ri * ri;
+            }
+        } else {
+            for ((((xl, rl), zl), (pl, ql)), &dl) in x
+                .chunks_exact_mut(d)
+                .zip(r.chunks_exact_mut(d))
+                .zip(z.chunks_exact_mut(d))
+                .zip(p.chunks_exact(d).zip(q.chunks_exact(d)))
+                .zip(&inv_diag)
+            {
+                for c in 0..d {
+                    if !active[c] {
+                        continue;
+                    }
+                    xl[c] += step[c] * pl[c];
+                    let ri = rl[c] - step[c] * ql[c];
+                    rl[c] = ri;
+                    let zi = ri * dl;
+                    zl[c] = zi;
+                    rz_new[c] += ri * zi;
+                    rr[c] += ri * ri;
+                }
             }
         }
         for c in 0..d {
             beta[c] = rz_new[c] / rz[c];
         }
+        // inactive channels' p is never used again (their x, r, z are left alone), so the
+        // update runs over every channel without a branch
         for (pl, zl) in p.chunks_exact_mut(d).zip(z.chunks_exact(d)) {
             for c in 0..d {
-                if active[c] {
-                    pl[c] = zl[c] + beta[c] * pl[c];
-                }
+                pl[c] = zl[c] + beta[c] * pl[c];
             }
         }
         for c in 0..d {
@@ -157,7 +201,7 @@ pub(crate) fn pcg_block(
 
 /// `Q = (I + L_a) P` as [`apply_block`], with `pq[c] = p_c . q_c` summed in vertex order
 /// in the same pass.
-fn apply_block_dot(
+fn apply_block_dot<const D: usize>(
     graph: &VertexGraph,
     a: &[f64],
     p: &[f64],
@@ -165,6 +209,7 @@ fn apply_block_dot(
     q: &mut [f64],
     pq: &mut [f64],
 ) {
+    let d = if D > 0 { D } else { d };
     let off = &graph.offsets;
     let nb = &graph.neighbors;
     pq.fill(0.0);
@@ -200,7 +245,18 @@ mod tests {
         let g = mesh_io::VertexGraph::new(&mesh);
         let n = mesh.n_vertices();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
-        let d = 4;
+        // 4 channels: a compile-time channel count; 17: the run-time one
+        for d in [4, 17] {
+            block_matches_single(&g, n, d, &mut rng);
+        }
+    }
+
+    fn block_matches_single(
+        g: &mesh_io::VertexGraph,
+        n: usize,
+        d: usize,
+        rng: &mut rand_chacha::ChaCha8Rng,
+    ) {
         let mut f: Vec<Vec<f64>> = (0..d)
             .map(|_| (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect())
             .collect();
