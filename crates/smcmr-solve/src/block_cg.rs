@@ -266,7 +266,7 @@ mod tests {
             .map(|_| rng.gen_range(0.0..50.0))
             .collect();
         // a symmetric a (the lagged coefficients are symmetric) makes the system SPD
-        let mirror = crate::graph_check::mirror_index(&g);
+        let mirror = crate::graph_check::mirror_index(g);
         let a: Vec<f64> = (0..a.len()).map(|e| 0.5 * (a[e] + a[mirror[e]])).collect();
         for (steps, rtol) in [(1, 0.0), (9, 0.0), (100, 0.0), (10_000, 1e-9)] {
             let x0: Vec<Vec<f64>> = f
@@ -275,10 +275,10 @@ mod tests {
                 .collect();
             let mut xb = to_block(&x0, n);
             let fb = to_block(&f, n);
-            let st = pcg_block(&g, &a, &fb, &mut xb, d, steps, rtol);
+            let st = pcg_block(g, &a, &fb, &mut xb, d, steps, rtol);
             let xs = from_block(&xb, d);
             for c in 0..d {
-                let m = Model::new_unchecked(&g, &w, &f[c], None, &SolveParams::default());
+                let m = Model::new_unchecked(g, &w, &f[c], None, &SolveParams::default());
                 let mut x1 = x0[c].clone();
                 let (s1, rel) = pcg(&m, &a, &f[c], &mut x1, steps, rtol);
                 assert_eq!(st.steps[c], s1, "channel {c}, {steps} steps, rtol {rtol}");
@@ -292,7 +292,7 @@ mod tests {
             }
             // residual check on the block itself: |F - A X| per channel
             let mut ax = vec![0.0; n * d];
-            apply_block(&g, &a, &xb, d, &mut ax);
+            apply_block(g, &a, &xb, d, &mut ax);
             for c in 0..d {
                 let res: f64 = (0..n)
                     .map(|l| (fb[l * d + c] - ax[l * d + c]).powi(2))
