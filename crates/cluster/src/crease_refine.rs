@@ -29,7 +29,7 @@
 //! boundaries. Labels stay in `0..K`; a part may vanish.
 
 use crate::alpha_expansion::Potts;
-use crate::points::dist2;
+use crate::points::{check_centroids, check_channels, dist2};
 use crate::Error;
 use mesh_io::vec3::{cross, dot, norm, sub};
 use mesh_io::Mesh;
@@ -83,36 +83,13 @@ pub fn crease_problem(
             "crease angle {theta0} is not a positive number of radians"
         )));
     }
-    let n = mesh.n_vertices();
     let d = channels.len();
     let k = centroids.len();
-    if d == 0 || k == 0 {
-        return Err(Error::Empty("no channels or no centroids".into()));
+    check_channels(channels, mesh.n_vertices())?;
+    if k == 0 {
+        return Err(Error::Empty("no centroids".into()));
     }
-    for (c, ch) in channels.iter().enumerate() {
-        if ch.len() != n {
-            return Err(Error::LengthMismatch {
-                what: format!("channel {c}"),
-                got: ch.len(),
-                expected: n,
-            });
-        }
-        if let Some(v) = ch.iter().position(|x| !x.is_finite()) {
-            return Err(Error::NonFinite {
-                channel: c,
-                vertex: v,
-            });
-        }
-    }
-    for (j, c) in centroids.iter().enumerate() {
-        if c.len() != d {
-            return Err(Error::LengthMismatch {
-                what: format!("centroid {j}"),
-                got: c.len(),
-                expected: d,
-            });
-        }
-    }
+    check_centroids(centroids, d)?;
     let nf = mesh.n_input_faces;
     let areas = mesh_io::face_areas(mesh);
     let total: f64 = areas.iter().sum();

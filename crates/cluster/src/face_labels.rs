@@ -1,6 +1,6 @@
 //! Vertex labels to face labels by majority vote.
 
-use crate::points::dist2;
+use crate::points::{check_centroids, check_channels, dist2};
 use crate::Error;
 use mesh_io::Mesh;
 
@@ -15,7 +15,8 @@ use mesh_io::Mesh;
 /// # Errors
 /// [`Error::LengthMismatch`] when `vertex_labels` or a channel is not of length n, or a
 /// centroid not of length d; [`Error::OutOfRange`] for a label `>= centroids.len()` at a
-/// tie; [`Error::Empty`] for no channels.
+/// tie; [`Error::Empty`] for no channels; [`Error::NonFinite`] for a NaN or infinity in a
+/// channel.
 pub fn triangle_labels(
     mesh: &Mesh,
     vertex_labels: &[u32],
@@ -30,28 +31,9 @@ pub fn triangle_labels(
             expected: n,
         });
     }
-    if channels.is_empty() {
-        return Err(Error::Empty("no channels".into()));
-    }
-    for (c, ch) in channels.iter().enumerate() {
-        if ch.len() != n {
-            return Err(Error::LengthMismatch {
-                what: format!("channel {c}"),
-                got: ch.len(),
-                expected: n,
-            });
-        }
-    }
+    check_channels(channels, n)?;
     let d = channels.len();
-    for (j, c) in centroids.iter().enumerate() {
-        if c.len() != d {
-            return Err(Error::LengthMismatch {
-                what: format!("centroid {j}"),
-                got: c.len(),
-                expected: d,
-            });
-        }
-    }
+    check_centroids(centroids, d)?;
     let mut out = Vec::with_capacity(mesh.n_triangles());
     let mut mean = vec![0.0; d];
     for tri in &mesh.triangles {

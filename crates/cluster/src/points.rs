@@ -21,27 +21,10 @@ impl Points {
     /// different lengths; [`Error::NonFinite`] naming the first NaN or infinity.
     pub fn from_channels(channels: &[Vec<f64>]) -> Result<Self, Error> {
         let d = channels.len();
-        if d == 0 {
-            return Err(Error::Empty("no channels".into()));
-        }
-        let n = channels[0].len();
+        let n = channels.first().map_or(0, Vec::len);
+        check_channels(channels, n)?;
         if n == 0 {
             return Err(Error::Empty("channels have no values".into()));
-        }
-        for (c, ch) in channels.iter().enumerate() {
-            if ch.len() != n {
-                return Err(Error::LengthMismatch {
-                    what: format!("channel {c}"),
-                    got: ch.len(),
-                    expected: n,
-                });
-            }
-            if let Some(v) = ch.iter().position(|x| !x.is_finite()) {
-                return Err(Error::NonFinite {
-                    channel: c,
-                    vertex: v,
-                });
-            }
         }
         let mut data = vec![0.0; n * d];
         for (c, ch) in channels.iter().enumerate() {
@@ -74,6 +57,48 @@ impl Points {
             .windows(2)
             .filter(|w| self.row(w[0]) != self.row(w[1]))
             .count()
+    }
+}
+
+/// Checks channel data: at least one channel, each of length `n`, every value finite.
+///
+/// # Errors
+/// [`Error::Empty`] for no channel; [`Error::LengthMismatch`] naming the first channel of
+/// another length; [`Error::NonFinite`] naming the first NaN or infinity.
+pub fn check_channels(channels: &[Vec<f64>], n: usize) -> Result<(), Error> {
+    if channels.is_empty() {
+        return Err(Error::Empty("no channels".into()));
+    }
+    for (c, ch) in channels.iter().enumerate() {
+        if ch.len() != n {
+            return Err(Error::LengthMismatch {
+                what: format!("channel {c}"),
+                got: ch.len(),
+                expected: n,
+            });
+        }
+        if let Some(v) = ch.iter().position(|x| !x.is_finite()) {
+            return Err(Error::NonFinite {
+                channel: c,
+                vertex: v,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Checks that every centroid has `d` coordinates.
+///
+/// # Errors
+/// [`Error::LengthMismatch`] naming the first centroid of another length.
+pub fn check_centroids(centroids: &[Vec<f64>], d: usize) -> Result<(), Error> {
+    match centroids.iter().position(|c| c.len() != d) {
+        Some(j) => Err(Error::LengthMismatch {
+            what: format!("centroid {j}"),
+            got: centroids[j].len(),
+            expected: d,
+        }),
+        None => Ok(()),
     }
 }
 
