@@ -41,6 +41,9 @@ pub const CONVEX_FACTOR: f64 = 0.2;
 /// (0.1197 / 0.1217 with one, 0.1198 / 0.1213 with two or up to four) at twice the time.
 pub const MAX_CYCLES: usize = 1;
 
+/// A boundary edge of the Potts problem: two input faces and the cost of a cut between them.
+pub type Edge = (u32, u32, f64);
+
 /// What [`crease_refine`] did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Refined {
@@ -72,7 +75,7 @@ pub fn crease_problem(
     centroids: &[Vec<f64>],
     lambda: f64,
     theta0: f64,
-) -> Result<(Vec<f64>, Vec<(u32, u32, f64)>), Error> {
+) -> Result<(Vec<f64>, Vec<Edge>), Error> {
     if !(lambda.is_finite() && lambda >= 0.0) {
         return Err(Error::Parameter(format!(
             "refine lambda {lambda} is not a finite number >= 0"
@@ -348,7 +351,7 @@ mod tests {
         let u: Vec<f64> = m.vertices.iter().map(|p| p[0] + p[2]).collect();
         let centroids = vec![vec![-1.5], vec![0.2], vec![1.5]];
         let init = vec![1; m.n_triangles()];
-        let r = crease_refine(&m, &init, &[u.clone()], &centroids, 0.0, 0.3).unwrap();
+        let r = crease_refine(&m, &init, std::slice::from_ref(&u), &centroids, 0.0, 0.3).unwrap();
         for (t, tri) in m.triangles.iter().enumerate() {
             let mean = tri.iter().map(|&v| u[v as usize]).sum::<f64>() / 3.0;
             let d: Vec<f64> = centroids.iter().map(|c| (mean - c[0]).powi(2)).collect();
@@ -370,12 +373,12 @@ mod tests {
             (0.1, f64::INFINITY),
         ] {
             assert!(matches!(
-                crease_refine(&m, &l, &[u.clone()], &c, lam, th),
+                crease_refine(&m, &l, std::slice::from_ref(&u), &c, lam, th),
                 Err(Error::Parameter(_))
             ));
         }
         assert!(matches!(
-            crease_refine(&m, &l[1..], &[u.clone()], &c, 0.1, 0.3),
+            crease_refine(&m, &l[1..], std::slice::from_ref(&u), &c, 0.1, 0.3),
             Err(Error::LengthMismatch { .. })
         ));
         let mut nan = u.clone();
