@@ -15,7 +15,7 @@ PARAM_NAMES = {
     "feature", "k", "k_max", "k_penalty", "d", "eigs", "affinity_sigma", "rays", "cone", "ray_backend", "p",
     "alpha", "beta", "boundary_sigma", "tol", "max_iter", "scheme", "outer", "cg_max",
     "method", "restarts", "seed", "seeds", "cleanup", "min_area", "sdf_weight",
-    "refine", "refine_lambda", "crease_angle",
+    "refine", "refine_lambda", "crease_angle", "coupling",
 }
 
 
