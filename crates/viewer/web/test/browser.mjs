@@ -153,8 +153,9 @@ const browser = await chromium.launchPersistentContext(userData, {
 const procs = [];
 try {
   // ---- the fixture: safety, K slider, screenshot colours, feature switch, heat map ----
-  // the fixture in spectral mode with clean-up k: its part count follows K exactly
-  const fx = await startView([env.FIXTURE, '--feature', 'spectral', '--cleanup', 'k']);
+  // the fixture in spectral mode with clean-up k and no crease refinement (which may empty
+  // a part): its part count follows K exactly
+  const fx = await startView([env.FIXTURE, '--feature', 'spectral', '--cleanup', 'k', '--refine', 'none']);
   procs.push(fx.proc);
   const base = new URL(fx.url);
   const tok = base.searchParams.get('t');
