@@ -57,15 +57,6 @@ impl Potts<'_> {
         d + s
     }
 
-    /// [`Potts::energy`] after checking the problem and `labels` (as [`Potts::minimise`]).
-    ///
-    /// # Errors
-    /// As [`Potts::minimise`].
-    pub fn energy_checked(&self, labels: &[u32]) -> Result<f64, Error> {
-        self.check(labels)?;
-        Ok(self.energy(labels))
-    }
-
     fn check(&self, init: &[u32]) -> Result<(), Error> {
         if self.k == 0 {
             return Err(Error::Parameter(

@@ -31,6 +31,7 @@
 use crate::alpha_expansion::Potts;
 use crate::points::{check_centroids, check_channels, dist2};
 use crate::Error;
+use mesh_io::topology::edge_triangle_pairs;
 use mesh_io::vec3::{cross, dot, norm, sub};
 use mesh_io::Mesh;
 
@@ -124,40 +125,19 @@ pub fn crease_problem(
 
     // boundary: triangle edges between distinct input faces
     let normals = mesh_io::face_normals(mesh);
-    let mut half: Vec<(u32, u32, u32)> = Vec::with_capacity(mesh.n_triangles() * 3);
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        for e in 0..3 {
-            let (a, b) = (tri[e], tri[(e + 1) % 3]);
-            if a != b {
-                half.push((a.min(b), a.max(b), t as u32));
-            }
-        }
-    }
-    half.sort_unstable();
     let scale = lambda / total.sqrt();
     let mut edges = Vec::new();
-    let mut i = 0;
-    while i < half.len() {
-        let mut j = i + 1;
-        while j < half.len() && half[j].0 == half[i].0 && half[j].1 == half[i].1 {
-            j += 1;
+    for ([a, b], t1, t2) in edge_triangle_pairs(mesh) {
+        let (a, b, t1, t2) = (a as usize, b as usize, t1 as usize, t2 as usize);
+        let (f1, f2) = (mesh.source_face[t1], mesh.source_face[t2]);
+        if f1 == f2 {
+            continue;
         }
-        let (a, b) = (half[i].0 as usize, half[i].1 as usize);
         let len = norm(sub(mesh.vertices[a], mesh.vertices[b]));
-        for x in i..j {
-            for y in x + 1..j {
-                let (t1, t2) = (half[x].2 as usize, half[y].2 as usize);
-                let (f1, f2) = (mesh.source_face[t1], mesh.source_face[t2]);
-                if f1 == f2 {
-                    continue;
-                }
-                let w = scale * len * crease_cost(mesh, &normals, t1, t2, a, b, theta0);
-                if w > 0.0 {
-                    edges.push((f1, f2, w));
-                }
-            }
+        let w = scale * len * crease_cost(mesh, &normals, t1, t2, a, b, theta0);
+        if w > 0.0 {
+            edges.push((f1, f2, w));
         }
-        i = j;
     }
     Ok((data, edges))
 }
@@ -215,8 +195,8 @@ pub fn crease_refine(
         data: &data,
         edges: &edges,
     };
-    let energy_before = p.energy_checked(face_labels)?;
     let (labels, energy_after, cycles) = p.minimise(face_labels, MAX_CYCLES)?;
+    let energy_before = p.energy(face_labels); // checked by `minimise`
     let changed = labels
         .iter()
         .zip(face_labels)

@@ -126,9 +126,10 @@ pub fn vertex_components(graph: &VertexGraph) -> (Vec<u32>, usize) {
     csr_components(&graph.offsets, &graph.neighbors)
 }
 
-/// For each triangle, its neighbours across shared edges (triangles sharing two vertices),
-/// in CSR form `(offsets, neighbors)`. Non-manifold edges connect all their triangles.
-pub fn triangle_adjacency(mesh: &Mesh) -> (Vec<usize>, Vec<u32>) {
+/// Every pair of distinct triangles sharing an edge, as `([a, b], t1, t2)` with vertex
+/// `a < b` and `t1 < t2`, ordered by edge then triangles. A non-manifold edge gives every
+/// pair of its triangles; degenerate edges (`a == b`) give none.
+pub fn edge_triangle_pairs(mesh: &Mesh) -> Vec<([u32; 2], u32, u32)> {
     let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(mesh.n_triangles() * 3);
     for (t, tri) in mesh.triangles.iter().enumerate() {
         for k in 0..3 {
@@ -139,8 +140,7 @@ pub fn triangle_adjacency(mesh: &Mesh) -> (Vec<usize>, Vec<u32>) {
         }
     }
     edges.sort_unstable();
-    let nt = mesh.n_triangles();
-    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    let mut out = Vec::new();
     let mut i = 0;
     while i < edges.len() {
         let mut j = i + 1;
@@ -150,12 +150,23 @@ pub fn triangle_adjacency(mesh: &Mesh) -> (Vec<usize>, Vec<u32>) {
         for a in i..j {
             for b in a + 1..j {
                 if edges[a].2 != edges[b].2 {
-                    pairs.push((edges[a].2, edges[b].2));
-                    pairs.push((edges[b].2, edges[a].2));
+                    out.push(([edges[i].0, edges[i].1], edges[a].2, edges[b].2));
                 }
             }
         }
         i = j;
+    }
+    out
+}
+
+/// For each triangle, its neighbours across shared edges (triangles sharing two vertices),
+/// in CSR form `(offsets, neighbors)`. Non-manifold edges connect all their triangles.
+pub fn triangle_adjacency(mesh: &Mesh) -> (Vec<usize>, Vec<u32>) {
+    let nt = mesh.n_triangles();
+    let mut pairs: Vec<(u32, u32)> = Vec::new();
+    for (_, t1, t2) in edge_triangle_pairs(mesh) {
+        pairs.push((t1, t2));
+        pairs.push((t2, t1));
     }
     pairs.sort_unstable();
     pairs.dedup();

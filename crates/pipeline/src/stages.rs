@@ -152,9 +152,7 @@ impl Stage {
             Stage::SdfFaces => 1,
             Stage::Solve => 1,
             Stage::Cluster => 1,
-            // 4: the crease refinement runs one cycle of expansions (v3 entries of
-            // `refine = "crease"` ran up to four)
-            Stage::Labels => 4,
+            Stage::Labels => 3,
         }
     }
 
@@ -475,7 +473,7 @@ impl<'a> Run<'a> {
             timings: self
                 .timings
                 .iter()
-                .filter(|t| t.stage != "cluster" && t.stage != "labels")
+                .filter(|t| t.stage != Stage::Cluster.name() && t.stage != Stage::Labels.name())
                 .cloned()
                 .collect(),
             on_stage: self.on_stage,
@@ -1191,8 +1189,9 @@ fn labels(
 ) -> Result<(Artifact, bool)> {
     let mut lp = json!({ "cleanup": p.cleanup(), "min_area": p.min_area, "k": k });
     if p.refine == Refine::Crease {
-        // only when refining, so the keys of unrefined labels stay what they were
-        lp["refine"] = json!({ "crease": [p.refine_lambda, p.crease_angle] });
+        // only when refining, so the keys of unrefined labels stay what they were; the
+        // cycle count is part of the method (entries of an earlier four-cycle build differ)
+        lp["refine"] = json!({ "crease": [p.refine_lambda, p.crease_angle], "cycles": cluster::crease_refine::MAX_CYCLES });
     }
     let key = key(
         Stage::Labels,
