@@ -1,6 +1,7 @@
 //! Scheme 2, iteratively reweighted least squares (plain lagged diffusivity, paper eq.
 //! 4.12 with `z = f`) with inexact conjugate-gradient inner solves.
 
+use crate::block_cg::{pcg_block, Coefs};
 use crate::cg::pcg;
 use crate::diffusivity::Scratch;
 use crate::energy::energy_of;
@@ -50,4 +51,159 @@ pub(crate) fn run(
     }
     log.residual = crate::gradient::residual_of(m, &u, &mut s);
     Ok((u, log))
+}
+
+/// [`run`] for several channels at once (the separate mode: each channel its own model,
+/// coefficients and stop), with the inner CG solves of every outer iteration advanced
+/// together by [`pcg_block`] on per-channel coefficients. Channel by channel the result,
+/// the log and every bit are those of [`run`] (tested): only the memory layout differs
+/// (the channels' vectors interleaved vertex-major, their coefficients edge-major), which
+/// lets one pass over the graph serve every channel in SIMD lanes.
+///
+/// # Errors
+/// As [`run`], for the first channel whose iterate becomes non-finite.
+pub(crate) fn run_batch(
+    ms: &[Model<'_>],
+    params: &SolveParams,
+    outer: usize,
+    cg_max: usize,
+) -> Result<Vec<(Vec<f64>, ChannelLog)>, Error> {
+    let Some(m0) = ms.first() else {
+        return Ok(Vec::new());
+    };
+    if ms.len() == 1 {
+        return Ok(vec![run(m0, params, outer, cg_max)?]);
+    }
+    let graph = m0.graph;
+    let n = graph.n_vertices();
+    let ne = graph.neighbors.len();
+    let mut scratch: Vec<Scratch> = ms.iter().map(Scratch::new).collect();
+    let mut u: Vec<Vec<f64>> = ms.iter().map(|m| m.f.to_vec()).collect();
+    let mut prev: Vec<Vec<f64>> = u.clone();
+    let mut logs: Vec<ChannelLog> = ms
+        .iter()
+        .zip(&u)
+        .zip(scratch.iter_mut())
+        .map(|((m, uc), s)| ChannelLog::start(m.eps, energy_of(m, uc, &mut s.g)))
+        .collect();
+    let mut active: Vec<usize> = (0..ms.len()).collect();
+    let (mut a, mut xb, mut fb) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..outer {
+        if active.is_empty() {
+            break;
+        }
+        let d = active.len();
+        a.resize(ne * d, 0.0);
+        xb.resize(n * d, 0.0);
+        fb.resize(n * d, 0.0);
+        for (slot, &c) in active.iter().enumerate() {
+            scratch[c].coefficients_at(&ms[c], &u[c]);
+            prev[c].copy_from_slice(&u[c]);
+            for (e, &ae) in scratch[c].a.iter().enumerate() {
+                a[e * d + slot] = ae;
+            }
+            for l in 0..n {
+                xb[l * d + slot] = u[c][l];
+                fb[l * d + slot] = ms[c].f[l];
+            }
+        }
+        let st = pcg_block(
+            graph,
+            Coefs::PerChannel(&a),
+            &fb,
+            &mut xb,
+            d,
+            cg_max,
+            params.cg_tol,
+        );
+        let mut still = Vec::with_capacity(d);
+        for (slot, &c) in active.iter().enumerate() {
+            for l in 0..n {
+                u[c][l] = xb[l * d + slot];
+            }
+            let rc = rel_change(&u[c], &prev[c]);
+            let j = energy_of(&ms[c], &u[c], &mut scratch[c].g);
+            if !(j.is_finite() && rc.is_finite()) {
+                return Err(Error::numerical(format!(
+                    "IRLS iterate became non-finite at iteration {}",
+                    k + 1
+                )));
+            }
+            logs[c].push(j, rc, st.steps[slot]);
+            logs[c].inner_residual.push(st.rel_residual[slot]);
+            if rc >= params.tol {
+                still.push(c);
+            }
+        }
+        active = still;
+    }
+    Ok(ms
+        .iter()
+        .zip(u)
+        .zip(logs)
+        .zip(scratch.iter_mut())
+        .map(|(((m, uc), mut log), s)| {
+            log.residual = crate::gradient::residual_of(m, &uc, s);
+            (uc, log)
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The batched IRLS is, channel by channel, the single-channel one: same iterates to
+    /// the bit, same logs, including channels that stop at different outer iterations.
+    #[test]
+    fn batch_matches_single_channel_runs_bit_for_bit() {
+        let mesh = curvature::shapes::icosphere(1.0, 3).unwrap();
+        let g = mesh_io::VertexGraph::new(&mesh);
+        let n = mesh.n_vertices();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let pos: Vec<[f64; 3]> = mesh.vertices.clone();
+        for d in [2usize, 3, 4, 8, 17] {
+            let f: Vec<Vec<f64>> = (0..d)
+                .map(|c| {
+                    (0..n)
+                        .map(|l| {
+                            let v = pos[l][c % 3];
+                            // piecewise data plus noise; channel 1 on a large offset, so its
+                            // relative change is below tol at once and it leaves the batch
+                            let s = if v > 0.1 * c as f64 - 0.3 { 1.0 } else { -1.0 };
+                            let offset = if c == 1 { 1e4 } else { 0.0 };
+                            offset + s + 0.2 * rng.gen_range(-1.0..1.0)
+                        })
+                        .collect()
+                })
+                .collect();
+            let params = SolveParams {
+                tol: 1e-3,
+                ..SolveParams::default()
+            };
+            let w = crate::weights::edge_weights_unchecked(&g, &f, params.sigma);
+            let ms: Vec<Model<'_>> = f
+                .iter()
+                .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
+                .collect();
+            for (outer, cg_max) in [(1, 5), (3, 100), (6, 40)] {
+                let batch = run_batch(&ms, &params, outer, cg_max).unwrap();
+                if outer == 6 {
+                    // the case this test is for: channels leave the batch at different times
+                    let its: Vec<usize> = batch.iter().map(|(_, l)| l.iterations).collect();
+                    assert!(its.iter().min() < its.iter().max(), "d {d}: {its:?}");
+                }
+                for (c, m) in ms.iter().enumerate() {
+                    let (u1, log1) = run(m, &params, outer, cg_max).unwrap();
+                    let (ub, logb) = &batch[c];
+                    assert!(
+                        u1.iter().zip(ub).all(|(p, q)| p.to_bits() == q.to_bits()),
+                        "d {d}, channel {c}, outer {outer}, cg {cg_max}: iterates differ"
+                    );
+                    assert_eq!(&log1, logb, "d {d}, channel {c}: logs differ");
+                }
+            }
+        }
+    }
 }

@@ -29,7 +29,7 @@
 //! steps are the most CG steps any channel took, and the CG residual is the block's
 //! `|F - A U|_F / |F|_F`.
 
-use crate::block_cg::pcg_block;
+use crate::block_cg::{pcg_block, Coefs};
 use crate::exact::Pattern;
 use crate::joint_energy::{
     from_block, joint_coefficients_into, joint_energy_of, joint_gradient_of, to_block, JointModel,
@@ -81,7 +81,15 @@ pub(crate) fn run(
         prev.copy_from_slice(&u);
         let inner = match (params.scheme, &pattern) {
             (Scheme::Irls { cg_max, .. }, _) => {
-                let st = pcg_block(graph, &a, &fb, &mut u, d, cg_max, params.cg_tol);
+                let st = pcg_block(
+                    graph,
+                    Coefs::Shared(&a),
+                    &fb,
+                    &mut u,
+                    d,
+                    cg_max,
+                    params.cg_tol,
+                );
                 let res: f64 = st.residual.iter().map(|r| r * r).sum::<f64>().sqrt();
                 log.inner_residual
                     .push(if fnorm > 0.0 { res / fnorm } else { 0.0 });

@@ -116,6 +116,9 @@ pub fn solve(
         Scheme::Exact if n > 0 && !f.is_empty() => Some(exact::Pattern::new(graph)?),
         _ => None,
     };
+    if let Scheme::Irls { outer, cg_max } = params.scheme {
+        return solve_irls_batched(graph, w, f, beta_factor, params, outer, cg_max);
+    }
     let per_channel: Vec<(Vec<f64>, ChannelLog)> = f
         .par_iter()
         .map(|fc| {
@@ -135,6 +138,60 @@ pub fn solve(
         })
         .collect::<Result<_, Error>>()?;
     let (u, log) = per_channel.into_iter().unzip();
+    Ok(Solution { u, log, weights: w })
+}
+
+/// Channel groups of [`solve`]'s separate IRLS: up to this many channels share one
+/// batched CG (4 doubles fill an AVX2 register); the groups run in parallel.
+const IRLS_GROUP: usize = 4;
+
+/// The separate mode's IRLS: flat channels are returned as they are, the others go in
+/// groups of [`IRLS_GROUP`] through [`irls::run_batch`] (bit for bit the per-channel
+/// [`irls::run`]), the groups in parallel.
+fn solve_irls_batched(
+    graph: &VertexGraph,
+    w: Vec<f64>,
+    f: &[Vec<f64>],
+    beta_factor: Option<&[f64]>,
+    params: &SolveParams,
+    outer: usize,
+    cg_max: usize,
+) -> Result<Solution, Error> {
+    let n = graph.n_vertices();
+    let ms: Vec<Model<'_>> = f
+        .iter()
+        .map(|fc| Model::new_unchecked(graph, &w, fc, beta_factor, params))
+        .collect();
+    let work: Vec<usize> = (0..ms.len()).filter(|&c| !ms[c].flat).collect();
+    let groups: Vec<Vec<Model<'_>>> = work
+        .chunks(IRLS_GROUP)
+        .map(|g| g.iter().map(|&c| ms[c]).collect())
+        .collect();
+    let solved: Vec<Vec<(Vec<f64>, ChannelLog)>> = groups
+        .par_iter()
+        .map(|g| irls::run_batch(g, params, outer, cg_max))
+        .collect::<Result<_, Error>>()?;
+    let mut solved = solved.into_iter().flatten();
+    let mut u = Vec::with_capacity(ms.len());
+    let mut log = Vec::with_capacity(ms.len());
+    for (m, fc) in ms.iter().zip(f) {
+        if m.flat {
+            // u = f is the exact minimiser; iterating would only add rounding error
+            let mut g = vec![0.0; n];
+            log.push(ChannelLog::start(
+                m.eps,
+                crate::energy::energy_of(m, fc, &mut g),
+            ));
+            u.push(fc.clone());
+        } else {
+            let (uc, lc) = solved
+                .next()
+                .ok_or_else(|| Error::numerical("batched IRLS returned too few channels"))?;
+            u.push(uc);
+            log.push(lc);
+        }
+    }
+    drop(ms);
     Ok(Solution { u, log, weights: w })
 }
 
