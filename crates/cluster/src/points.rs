@@ -58,6 +58,33 @@ impl Points {
             .filter(|w| self.row(w[0]) != self.row(w[1]))
             .count()
     }
+
+    /// Whether there are at least `k` distinct points, telling points apart by `==` on
+    /// every coordinate (so `-0.0 == 0.0`). Such classes are never more than
+    /// [`Points::distinct_count`] finds, so `true` implies `distinct_count() >= k`.
+    /// Hashes the points in order and stops at the `k`-th new one: O(d) per point
+    /// hashed, O(n d) at worst (fewer than k distinct).
+    pub fn has_distinct(&self, k: usize) -> bool {
+        use std::collections::HashSet;
+        if k <= 1 {
+            return k == 0 || self.n > 0;
+        }
+        let mut seen: HashSet<Box<[u64]>> = HashSet::with_capacity(k);
+        let mut key = vec![0u64; self.d];
+        for i in 0..self.n {
+            // `x + 0.0` turns -0.0 into 0.0: equal bits exactly for `==`-equal finite values
+            for (b, &x) in key.iter_mut().zip(self.row(i)) {
+                *b = (x + 0.0).to_bits();
+            }
+            if !seen.contains(&key[..]) {
+                seen.insert(key.clone().into_boxed_slice());
+                if seen.len() >= k {
+                    return true;
+                }
+            }
+        }
+        false
+    }
 }
 
 /// Checks channel data: at least one channel, each of length `n`, every value finite.
