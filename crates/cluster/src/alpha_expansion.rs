@@ -102,12 +102,14 @@ impl Potts<'_> {
         Ok(())
     }
 
-    /// The best expansion of `labels` on label `a` (labels taking `a` or keeping theirs).
-    fn expand(&self, labels: &[u32], a: u32) -> Vec<u32> {
+    /// The best expansion of `labels` on label `a` (labels taking `a` or keeping theirs),
+    /// among the nodes with `free[i]` (all others keep their labels; `None`: every node).
+    fn expand(&self, labels: &[u32], a: u32, free: Option<&[bool]>) -> Vec<u32> {
         let (n, k) = (self.n(), self.k);
+        let is_free = |i: usize| free.is_none_or(|f| f[i]);
         let mut g = FlowGraph::new(n);
         for (i, &l) in labels.iter().enumerate() {
-            if l != a {
+            if l != a && is_free(i) {
                 g.add_terminal(
                     i,
                     self.data[i * k + a as usize],
@@ -121,12 +123,13 @@ impl Potts<'_> {
             if w <= 0.0 || i == j {
                 continue;
             }
-            match (li == a, lj == a) {
-                (true, true) => {}
-                (false, true) => g.add_terminal(i, 0.0, w),
-                (true, false) => g.add_terminal(j, 0.0, w),
-                (false, false) if li == lj => g.add_edge(i, j, w, w),
-                (false, false) => {
+            // a node is variable when free and not already `a`; a fixed node keeps its label
+            match (li != a && is_free(i), lj != a && is_free(j)) {
+                (false, false) => {}
+                (true, false) => fixed_neighbour(&mut g, i, li, lj, a, w),
+                (false, true) => fixed_neighbour(&mut g, j, lj, li, a, w),
+                (true, true) if li == lj => g.add_edge(i, j, w, w),
+                (true, true) => {
                     g.add_terminal(j, 0.0, w);
                     g.add_edge(i, j, w, 0.0);
                 }
@@ -136,7 +139,8 @@ impl Potts<'_> {
         labels
             .iter()
             .zip(source_side)
-            .map(|(&l, keep)| if keep { l } else { a })
+            .enumerate()
+            .map(|(i, (&l, keep))| if keep || !is_free(i) { l } else { a })
             .collect()
     }
 
@@ -152,7 +156,35 @@ impl Potts<'_> {
         init: &[u32],
         max_cycles: usize,
     ) -> Result<(Vec<u32>, f64, usize), Error> {
+        self.minimise_within(init, max_cycles, None)
+    }
+
+    /// [`Potts::minimise`] with every expansion move restricted to a band: with
+    /// `band = Some(r)`, only the nodes at most `r` edges from a *boundary node* (one with a
+    /// neighbour of another label), boundaries as they are when the move starts, may take
+    /// the move's label; the others keep theirs (their edges to the band become data
+    /// terms, exactly). Each move is then the exact best move within its band, so E still
+    /// never rises, and `band = None` (or a band as wide as the graph) is
+    /// [`Potts::minimise`] bit for bit. A connected component without a boundary (one
+    /// label throughout) is free as a whole, as in an unrestricted move; elsewhere a move
+    /// no longer creates a region away from the existing boundaries.
+    ///
+    /// Why: with data costs that are small against the edge weights (a boundary-length
+    /// energy on a fine mesh), the max-flow of a full move pushes flow along paths as long
+    /// as the parts, and its cost grows about as n^2 (measured: 6.6 s at 221k faces,
+    /// 130 s at 887k); within a band of fixed width the paths are at most about `2 r`
+    /// long and the cost is linear in the band's size.
+    ///
+    /// # Errors
+    /// As [`Potts::minimise`].
+    pub fn minimise_within(
+        &self,
+        init: &[u32],
+        max_cycles: usize,
+        band: Option<usize>,
+    ) -> Result<(Vec<u32>, f64, usize), Error> {
         self.check(init)?;
+        let adjacency = band.map(|_| Adjacency::new(self.n(), self.edges));
         let mut labels = init.to_vec();
         let mut e = self.energy(&labels);
         let mut cycles = 0;
@@ -160,7 +192,11 @@ impl Potts<'_> {
             cycles += 1;
             let start = e;
             for a in 0..self.k as u32 {
-                let cand = self.expand(&labels, a);
+                let free = match (&adjacency, band) {
+                    (Some(adj), Some(r)) => Some(adj.band(&labels, r)),
+                    _ => None,
+                };
+                let cand = self.expand(&labels, a, free.as_deref());
                 let ec = self.energy(&cand);
                 if ec < e {
                     labels = cand;
@@ -172,6 +208,103 @@ impl Potts<'_> {
             }
         }
         Ok((labels, e, cycles))
+    }
+}
+
+/// `i` is variable (label `li`, may take `a`), its neighbour keeps `lj`: the edge costs `w`
+/// when `i` takes `a != lj` (source -> i) and when `i` keeps `li != lj` (i -> sink).
+fn fixed_neighbour(g: &mut FlowGraph, i: usize, li: u32, lj: u32, a: u32, w: f64) {
+    let take = if a != lj { w } else { 0.0 };
+    let keep = if li != lj { w } else { 0.0 };
+    g.add_terminal(i, take, keep);
+}
+
+/// The node adjacency of a Potts problem's edges (CSR), for the band of
+/// [`Potts::minimise_within`].
+struct Adjacency {
+    offsets: Vec<usize>,
+    targets: Vec<u32>,
+}
+
+impl Adjacency {
+    fn new(n: usize, edges: &[(u32, u32, f64)]) -> Self {
+        let mut offsets = vec![0usize; n + 1];
+        for &(i, j, _) in edges {
+            offsets[i as usize + 1] += 1;
+            offsets[j as usize + 1] += 1;
+        }
+        for i in 0..n {
+            offsets[i + 1] += offsets[i];
+        }
+        let mut fill = offsets.clone();
+        let mut targets = vec![0u32; offsets[n]];
+        for &(i, j, _) in edges {
+            for (s, t) in [(i, j), (j, i)] {
+                targets[fill[s as usize]] = t;
+                fill[s as usize] += 1;
+            }
+        }
+        Adjacency { offsets, targets }
+    }
+
+    /// Nodes at most `r` edges from a boundary node of `labels` (breadth-first). O(n + E).
+    fn band(&self, labels: &[u32], r: usize) -> Vec<bool> {
+        let n = labels.len();
+        let nb = |i: usize| &self.targets[self.offsets[i]..self.offsets[i + 1]];
+        let mut dist = vec![usize::MAX; n];
+        let mut queue = std::collections::VecDeque::new();
+        for i in 0..n {
+            if nb(i).iter().any(|&j| labels[j as usize] != labels[i]) {
+                dist[i] = 0;
+                queue.push_back(i);
+            }
+        }
+        while let Some(i) = queue.pop_front() {
+            if dist[i] >= r {
+                continue;
+            }
+            for &j in nb(i) {
+                let j = j as usize;
+                if dist[j] == usize::MAX {
+                    dist[j] = dist[i] + 1;
+                    queue.push_back(j);
+                }
+            }
+        }
+        let mut free: Vec<bool> = dist.iter().map(|&d| d <= r).collect();
+        // a connected component without a boundary (one label throughout) is free as a
+        // whole, as in an unrestricted move: a band of any width then gives that move
+        let mut seen: Vec<bool> = dist.iter().map(|&d| d != usize::MAX).collect();
+        let mut comp = Vec::new();
+        for s in 0..n {
+            if seen[s] {
+                continue;
+            }
+            // s's component: if the boundary search never reached it, it has no boundary
+            comp.clear();
+            comp.push(s);
+            seen[s] = true;
+            let mut touched = false;
+            let mut at = 0;
+            while at < comp.len() {
+                let i = comp[at];
+                at += 1;
+                for &j in nb(i) {
+                    let j = j as usize;
+                    touched |= dist[j] != usize::MAX;
+                    if !seen[j] {
+                        seen[j] = true;
+                        comp.push(j);
+                    }
+                }
+            }
+            if !touched {
+                for &i in &comp {
+                    free[i] = true;
+                }
+            }
+        }
+        free
     }
 }
 
@@ -263,9 +396,107 @@ mod tests {
             );
             // a local minimum: no single expansion lowers it
             for a in 0..k as u32 {
-                assert!(p.energy(&p.expand(&l, a)) >= e - 1e-9);
+                assert!(p.energy(&p.expand(&l, a, None)) >= e - 1e-9);
             }
         }
+    }
+
+    #[test]
+    fn a_restricted_move_is_the_best_move_within_its_band_and_never_raises_the_energy() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for trial in 0..150 {
+            let n = rng.gen_range(2..=10);
+            let k = rng.gen_range(2..=4);
+            let (data, edges) = random_problem(&mut rng, n, k);
+            let p = Potts {
+                k,
+                data: &data,
+                edges: &edges,
+            };
+            let init: Vec<u32> = (0..n).map(|_| rng.gen_range(0..k as u32)).collect();
+            let free: Vec<bool> = (0..n).map(|_| rng.gen_bool(0.6)).collect();
+            let a = rng.gen_range(0..k as u32);
+            let got = p.expand(&init, a, Some(&free));
+            // only free nodes move, and only to a
+            for i in 0..n {
+                assert!(
+                    got[i] == init[i] || (free[i] && got[i] == a),
+                    "trial {trial}"
+                );
+            }
+            // brute force over every subset of the variable nodes taking a
+            let var: Vec<usize> = (0..n).filter(|&i| free[i] && init[i] != a).collect();
+            let mut best = f64::INFINITY;
+            for mask in 0u32..1 << var.len() {
+                let mut l = init.clone();
+                for (b, &i) in var.iter().enumerate() {
+                    if mask >> b & 1 == 1 {
+                        l[i] = a;
+                    }
+                }
+                best = best.min(p.energy(&l));
+            }
+            assert!((p.energy(&got) - best).abs() <= 1e-9, "trial {trial}");
+            // whole runs with a band: E never rises
+            for r in [0, 1, 2] {
+                let (l, e, _) = p.minimise_within(&init, 5, Some(r)).unwrap();
+                assert!(e <= p.energy(&init) + 1e-12, "trial {trial}, band {r}");
+                assert!((p.energy(&l) - e).abs() < 1e-9);
+            }
+        }
+    }
+
+    #[test]
+    fn a_band_as_wide_as_the_graph_is_the_unrestricted_minimisation() {
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        for trial in 0..100 {
+            let n = rng.gen_range(2..=40);
+            let k = rng.gen_range(2..=5);
+            let (data, mut edges) = random_problem(&mut rng, n, k);
+            // sparse graphs with several components, some of one label only
+            edges.retain(|_| rng.gen_bool(0.15));
+            let p = Potts {
+                k,
+                data: &data,
+                edges: &edges,
+            };
+            let init: Vec<u32> = (0..n).map(|_| rng.gen_range(0..k as u32)).collect();
+            let full = p.minimise(&init, 4).unwrap();
+            let wide = p.minimise_within(&init, 4, Some(n)).unwrap();
+            assert_eq!(full.0, wide.0, "trial {trial}");
+            assert_eq!(full.1.to_bits(), wide.1.to_bits(), "trial {trial}");
+        }
+    }
+
+    #[test]
+    fn a_band_limits_how_far_one_move_reaches() {
+        // a chain of 40 nodes, all label 0 but the last; every node prefers label 1 and
+        // the edges are cheap: the full move on label 1 relabels the whole chain, a move
+        // within a band of 3 only the nodes up to 3 edges from the boundary nodes 38, 39
+        let n = 40;
+        let mut data = Vec::new();
+        for _ in 0..n {
+            data.extend([1.0, 0.0]);
+        }
+        let edges: Vec<(u32, u32, f64)> = (0..n as u32 - 1).map(|i| (i, i + 1, 0.1)).collect();
+        let p = Potts {
+            k: 2,
+            data: &data,
+            edges: &edges,
+        };
+        let mut init = vec![0u32; n];
+        init[n - 1] = 1;
+        let (full, _, _) = p.minimise(&init, 1).unwrap();
+        assert!(full.iter().all(|&l| l == 1));
+        let (banded, e, _) = p.minimise_within(&init, 1, Some(3)).unwrap();
+        // boundary nodes 38 and 39; within 3 edges of them: 35..=39
+        let expect: Vec<u32> = (0..n).map(|i| u32::from(i >= 35)).collect();
+        assert_eq!(banded, expect);
+        assert!((e - p.energy(&expect)).abs() < 1e-12);
+        // a constant labelling has no boundary: its component is free as a whole, and the
+        // move on label 1 relabels it all, as the unrestricted move does
+        let (all, _, _) = p.minimise_within(&[0; 40], 1, Some(5)).unwrap();
+        assert!(all.iter().all(|&l| l == 1));
     }
 
     #[test]

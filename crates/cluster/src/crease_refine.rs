@@ -41,6 +41,17 @@ pub const CONVEX_FACTOR: f64 = 0.2;
 /// a second cycle (which converged every mesh) changed 1-RI / HD by under 0.0005
 /// (0.1197 / 0.1217 with one, 0.1198 / 0.1213 with two or up to four) at twice the time.
 pub const MAX_CYCLES: usize = 1;
+/// On a mesh of more than [`BAND_ABOVE_FACES`] input faces, each expansion move may
+/// relabel only faces at most this many face-adjacency steps from a part boundary
+/// ([`Potts::minimise_within`]), so that the refinement's cost stays about linear.
+/// Unrestricted moves on such fine meshes push flow along paths as long as the parts and
+/// cost about n^2 (one mesh, 317 subdivided: 6.6 s at 221k faces, 130 s at 887k; with the
+/// band 0.44 s and 1.5 s). On the benchmark (at most 56k faces) the moves are not
+/// restricted: there they relabel regions more than 64 steps wide, and a band of 64
+/// raised 1-RI from 0.1299 to 0.1316.
+pub const BAND: usize = 16;
+/// Meshes with more input faces than this get the [`BAND`]; the others unrestricted moves.
+pub const BAND_ABOVE_FACES: usize = 100_000;
 
 /// A boundary edge of the Potts problem: two input faces and the cost of a cut between them.
 pub type Edge = (u32, u32, f64);
@@ -195,7 +206,8 @@ pub fn crease_refine(
         data: &data,
         edges: &edges,
     };
-    let (labels, energy_after, cycles) = p.minimise(face_labels, MAX_CYCLES)?;
+    let band = (face_labels.len() > BAND_ABOVE_FACES).then_some(BAND);
+    let (labels, energy_after, cycles) = p.minimise_within(face_labels, MAX_CYCLES, band)?;
     let energy_before = p.energy(face_labels); // checked by `minimise`
     let changed = labels
         .iter()

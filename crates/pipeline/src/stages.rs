@@ -1191,7 +1191,7 @@ fn labels(
     if p.refine == Refine::Crease {
         // only when refining, so the keys of unrefined labels stay what they were; the
         // cycle count is part of the method (entries of an earlier four-cycle build differ)
-        lp["refine"] = json!({ "crease": [p.refine_lambda, p.crease_angle], "cycles": cluster::crease_refine::MAX_CYCLES });
+        lp["refine"] = json!({ "crease": [p.refine_lambda, p.crease_angle], "cycles": cluster::crease_refine::MAX_CYCLES, "band": [cluster::crease_refine::BAND, cluster::crease_refine::BAND_ABOVE_FACES] });
     }
     let key = key(
         Stage::Labels,
