@@ -77,14 +77,14 @@ pub(crate) fn run_batch(
     let graph = m0.graph;
     let n = graph.n_vertices();
     let ne = graph.neighbors.len();
-    let mut scratch: Vec<Scratch> = ms.iter().map(Scratch::new).collect();
+    // one scratch for the group: each channel's coefficients go straight into the block
+    let mut s = Scratch::new(m0);
     let mut u: Vec<Vec<f64>> = ms.iter().map(|m| m.f.to_vec()).collect();
-    let mut prev: Vec<Vec<f64>> = u.clone();
+    let mut prev = vec![0.0; n];
     let mut logs: Vec<ChannelLog> = ms
         .iter()
         .zip(&u)
-        .zip(scratch.iter_mut())
-        .map(|((m, uc), s)| ChannelLog::start(m.eps, energy_of(m, uc, &mut s.g)))
+        .map(|(m, uc)| ChannelLog::start(m.eps, energy_of(m, uc, &mut s.g)))
         .collect();
     let mut active: Vec<usize> = (0..ms.len()).collect();
     let (mut a, mut xb, mut fb) = (Vec::new(), Vec::new(), Vec::new());
@@ -97,9 +97,8 @@ pub(crate) fn run_batch(
         xb.resize(n * d, 0.0);
         fb.resize(n * d, 0.0);
         for (slot, &c) in active.iter().enumerate() {
-            scratch[c].coefficients_at(&ms[c], &u[c]);
-            prev[c].copy_from_slice(&u[c]);
-            for (e, &ae) in scratch[c].a.iter().enumerate() {
+            s.coefficients_at(&ms[c], &u[c]);
+            for (e, &ae) in s.a.iter().enumerate() {
                 a[e * d + slot] = ae;
             }
             for l in 0..n {
@@ -118,11 +117,12 @@ pub(crate) fn run_batch(
         );
         let mut still = Vec::with_capacity(d);
         for (slot, &c) in active.iter().enumerate() {
+            prev.copy_from_slice(&u[c]);
             for l in 0..n {
                 u[c][l] = xb[l * d + slot];
             }
-            let rc = rel_change(&u[c], &prev[c]);
-            let j = energy_of(&ms[c], &u[c], &mut scratch[c].g);
+            let rc = rel_change(&u[c], &prev);
+            let j = energy_of(&ms[c], &u[c], &mut s.g);
             if !(j.is_finite() && rc.is_finite()) {
                 return Err(Error::numerical(format!(
                     "IRLS iterate became non-finite at iteration {}",
@@ -137,13 +137,13 @@ pub(crate) fn run_batch(
         }
         active = still;
     }
+    drop((a, xb, fb));
     Ok(ms
         .iter()
         .zip(u)
         .zip(logs)
-        .zip(scratch.iter_mut())
-        .map(|(((m, uc), mut log), s)| {
-            log.residual = crate::gradient::residual_of(m, &uc, s);
+        .map(|((m, uc), mut log)| {
+            log.residual = crate::gradient::residual_of(m, &uc, &mut s);
             (uc, log)
         })
         .collect())
