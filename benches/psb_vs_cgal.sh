@@ -23,19 +23,23 @@ IDS=${1:-}
 if [ -z "$IDS" ]; then IDS="$OUT/ids.txt"; awk 'NR>1 {print $1}' "$PSB/meshes.tsv" > "$IDS"; fi
 awk 'NR>1 {print $1"\t"$6}' "$PSB/meshes.tsv" > "$OUT/k.tsv"
 now() { python3 -c 'import time; print(time.time())'; }
+# the hypervisor's steal time (from /proc/stat) per phase: on a shared VM, the share of the
+# cores' time another guest took; a phase measured under more steal looks slower
+mark() { echo "$(now) $(awk '/^cpu / {t=0; for (i=2; i<=NF; i++) t+=$i; print $9, t}' /proc/stat)" >> "$OUT/marks.txt"; }
 
+mark
 t0=$(now)
 sh "$SHARED/tools/cgal_sdf/run_psb.sh" "$CGAL_BIN" "$PSB/off" "$OUT/k.tsv" "$IDS" "$OUT/cgal" "$JOBS" 0.26
-t1=$(now)
+t1=$(now); mark
 idlist=$(paste -sd, "$IDS")
 # the two single modes as the issues measured them (before the crease refinement)
 "$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature spectral --refine none -o "$OUT/spectral" > "$OUT/spectral.txt"
-t2=$(now)
+t2=$(now); mark
 "$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature sdf --refine none -o "$OUT/sdf" > "$OUT/sdf.txt"
-t3=$(now)
+t3=$(now); mark
 # the default mode, from scratch (no cache shared with the two runs above)
 "$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" -o "$OUT/default" > "$OUT/default.txt"
-t4=$(now)
+t4=$(now); mark
 python3 - "$t0" "$t1" "$t2" "$t3" "$t4" "$OUT" <<'PY'
 import sys, glob
 t0, t1, t2, t3, t4 = map(float, sys.argv[1:6]); out = sys.argv[6]
@@ -50,4 +54,8 @@ for name, a, b in (("spectral", t1, t2), ("sdf", t2, t3), ("default", t3, t4)):
     print(f"smcmr {name}: {b - a:.1f} s wall; CGAL wall / ours = {cgal / (b - a):.2f}x; CGAL CPU sum / our wall = {cpu / (b - a):.2f}x")
     print("   ", open(f"{out}/{name}.txt").read().strip())
 print(f"default / (spectral + sdf) wall = {(t4 - t3) / (t3 - t1):.2f}")
+marks = [list(map(float, l.split())) for l in open(out + "/marks.txt")]
+steal = [100 * (b[1] - a[1]) / max(b[2] - a[2], 1) for a, b in zip(marks, marks[1:])]
+print("hypervisor steal (% of CPU time): " + ", ".join(
+    f"{n} {s:.0f}" for n, s in zip(("CGAL", "spectral", "sdf", "default"), steal)))
 PY

@@ -610,6 +610,14 @@ impl Factor {
     }
 }
 
+/// From this many rows on, faer's kernels (factorisation, Gram-Schmidt products) run on
+/// rayon's pool, so one large mesh uses both cores there. Measured on 317 subdivided
+/// (443k rows): the spectra command 8.69 s on one thread, 8.21 s on two, the artifact the
+/// same bytes as the sequential one. The supernodal sweeps stay sequential: splitting the
+/// four right-hand sides over two threads was slower (10.3 s; each thread streams the
+/// whole factor).
+const PAR_FROM_ROWS: usize = 200_000;
+
 /// Shift-invert thick-restart block Lanczos; returns the `nev` Ritz vectors of largest
 /// `theta` (smallest `lambda`) and the number of single-vector solves.
 #[allow(clippy::too_many_arguments)]
@@ -628,7 +636,11 @@ fn block_lanczos(
     // rayon parallelism costs more than it gains. Measured on this 2-core machine: mesh
     // 317 alone 0.23 s sequential vs 0.30 s parallel; the quarter of the benchmark with
     // two meshes at a time, spectra stage summed 11.5 s vs 17.4 s.
-    let par = Par::Seq;
+    let par = if n >= PAR_FROM_ROWS {
+        Par::rayon(0)
+    } else {
+        Par::Seq
+    };
     // factorise L + sI, raising the shift if rounding makes it indefinite
     let mut shift = opts.shift * norm;
     let mut llt = None;
