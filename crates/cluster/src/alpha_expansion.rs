@@ -219,11 +219,14 @@ fn fixed_neighbour(g: &mut FlowGraph, i: usize, li: u32, lj: u32, a: u32, w: f64
     g.add_terminal(i, take, keep);
 }
 
-/// The node adjacency of a Potts problem's edges (CSR), for the band of
-/// [`Potts::minimise_within`].
+/// The node adjacency of a Potts problem's edges (CSR) and its connected components, for
+/// the band of [`Potts::minimise_within`] (built once per minimisation).
 struct Adjacency {
     offsets: Vec<usize>,
     targets: Vec<u32>,
+    /// Component of every node ([`mesh_io::topology::csr_components`]) and their count.
+    component: Vec<u32>,
+    components: usize,
 }
 
 impl Adjacency {
@@ -244,18 +247,28 @@ impl Adjacency {
                 fill[s as usize] += 1;
             }
         }
-        Adjacency { offsets, targets }
+        let (component, components) = mesh_io::topology::csr_components(&offsets, &targets);
+        Adjacency {
+            offsets,
+            targets,
+            component,
+            components,
+        }
     }
 
-    /// Nodes at most `r` edges from a boundary node of `labels` (breadth-first). O(n + E).
+    /// Nodes at most `r` edges from a boundary node of `labels` (breadth-first), and every
+    /// node of a component without a boundary (one label throughout: free as a whole, as
+    /// in an unrestricted move, so a band of any width gives that move). O(n + E).
     fn band(&self, labels: &[u32], r: usize) -> Vec<bool> {
         let n = labels.len();
         let nb = |i: usize| &self.targets[self.offsets[i]..self.offsets[i + 1]];
         let mut dist = vec![usize::MAX; n];
+        let mut bounded = vec![false; self.components];
         let mut queue = std::collections::VecDeque::new();
         for i in 0..n {
             if nb(i).iter().any(|&j| labels[j as usize] != labels[i]) {
                 dist[i] = 0;
+                bounded[self.component[i] as usize] = true;
                 queue.push_back(i);
             }
         }
@@ -271,40 +284,9 @@ impl Adjacency {
                 }
             }
         }
-        let mut free: Vec<bool> = dist.iter().map(|&d| d <= r).collect();
-        // a connected component without a boundary (one label throughout) is free as a
-        // whole, as in an unrestricted move: a band of any width then gives that move
-        let mut seen: Vec<bool> = dist.iter().map(|&d| d != usize::MAX).collect();
-        let mut comp = Vec::new();
-        for s in 0..n {
-            if seen[s] {
-                continue;
-            }
-            // s's component: if the boundary search never reached it, it has no boundary
-            comp.clear();
-            comp.push(s);
-            seen[s] = true;
-            let mut touched = false;
-            let mut at = 0;
-            while at < comp.len() {
-                let i = comp[at];
-                at += 1;
-                for &j in nb(i) {
-                    let j = j as usize;
-                    touched |= dist[j] != usize::MAX;
-                    if !seen[j] {
-                        seen[j] = true;
-                        comp.push(j);
-                    }
-                }
-            }
-            if !touched {
-                for &i in &comp {
-                    free[i] = true;
-                }
-            }
-        }
-        free
+        (0..n)
+            .map(|i| dist[i] <= r || !bounded[self.component[i] as usize])
+            .collect()
     }
 }
 

@@ -131,18 +131,15 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
     let off = &graph.offsets;
     // inv_diag[l * d + c] = 1 / (1 + sum_j a_c,lj), summed over j in entry order
     let mut inv_diag = vec![0.0; n * d];
+    let mut sums = vec![0.0; if SHARED { 0 } else { d }];
     for (l, il) in inv_diag.chunks_exact_mut(d).enumerate() {
         if SHARED {
             let v = 1.0 / (1.0 + a[off[l]..off[l + 1]].iter().sum::<f64>());
             il.fill(v);
         } else {
             // per channel, the same left-to-right sum as the single-channel loop
-            let mut s = [0.0; 16];
-            let s = if D > 0 {
-                &mut s[..d]
-            } else {
-                &mut vec![0.0; d][..]
-            };
+            let s = &mut sums[..];
+            s.fill(0.0);
             for e in off[l]..off[l + 1] {
                 for (sc, &ac) in s.iter_mut().zip(&a[e * d..(e + 1) * d]) {
                     *sc += ac;
@@ -203,7 +200,7 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
         }
         rz_new.fill(0.0);
         rr.fill(0.0);
-        if active.iter().all(|&x| x) {
+        if D > 0 && active.iter().all(|&x| x) {
             update::<D>(
                 &mut x[..],
                 &mut r,
@@ -211,7 +208,6 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
                 &p,
                 &q,
                 &inv_diag,
-                d,
                 &step,
                 &mut rz_new,
                 &mut rr,
@@ -269,7 +265,10 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
     }
 }
 
-/// The fused x, r, z update with `r.z` and `|r|^2` per channel, every channel active.
+/// The fused x, r, z update with `r.z` and `|r|^2` per channel, every channel active, `D`
+/// fixed (the sums in registers, `[f64; D]`, not behind the slices: stores to memory in
+/// the loop would serialise every lane on store-to-load forwarding). The same operations
+/// as the masked loop of [`pcg_block_n`].
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn update<const D: usize>(
@@ -279,54 +278,31 @@ fn update<const D: usize>(
     p: &[f64],
     q: &[f64],
     inv_diag: &[f64],
-    d: usize,
     step: &[f64],
     rz_new: &mut [f64],
     rr: &mut [f64],
 ) {
-    if D > 0 {
-        // the sums in registers ([f64; D]), not behind the slices: stores to memory in the
-        // loop would serialise every lane on store-to-load forwarding
-        let step: [f64; D] = lanes(step);
-        let (mut rz, mut r2) = ([0.0; D], [0.0; D]);
-        for ((((xl, rl), zl), (pl, ql)), dl) in x
-            .chunks_exact_mut(D)
-            .zip(r.chunks_exact_mut(D))
-            .zip(z.chunks_exact_mut(D))
-            .zip(p.chunks_exact(D).zip(q.chunks_exact(D)))
-            .zip(inv_diag.chunks_exact(D))
-        {
-            for c in 0..D {
-                xl[c] += step[c] * pl[c];
-                let ri = rl[c] - step[c] * ql[c];
-                rl[c] = ri;
-                let zi = ri * dl[c];
-                zl[c] = zi;
-                rz[c] += ri * zi;
-                r2[c] += ri * ri;
-            }
-        }
-        rz_new.copy_from_slice(&rz);
-        rr.copy_from_slice(&r2);
-        return;
-    }
+    let step: [f64; D] = lanes(step);
+    let (mut rz, mut r2) = ([0.0; D], [0.0; D]);
     for ((((xl, rl), zl), (pl, ql)), dl) in x
-        .chunks_exact_mut(d)
-        .zip(r.chunks_exact_mut(d))
-        .zip(z.chunks_exact_mut(d))
-        .zip(p.chunks_exact(d).zip(q.chunks_exact(d)))
-        .zip(inv_diag.chunks_exact(d))
+        .chunks_exact_mut(D)
+        .zip(r.chunks_exact_mut(D))
+        .zip(z.chunks_exact_mut(D))
+        .zip(p.chunks_exact(D).zip(q.chunks_exact(D)))
+        .zip(inv_diag.chunks_exact(D))
     {
-        for c in 0..d {
+        for c in 0..D {
             xl[c] += step[c] * pl[c];
             let ri = rl[c] - step[c] * ql[c];
             rl[c] = ri;
             let zi = ri * dl[c];
             zl[c] = zi;
-            rz_new[c] += ri * zi;
-            rr[c] += ri * ri;
+            rz[c] += ri * zi;
+            r2[c] += ri * ri;
         }
     }
+    rz_new.copy_from_slice(&rz);
+    rr.copy_from_slice(&r2);
 }
 
 /// The first `D` values of `v` as an array (`v.len() >= D`).

@@ -35,22 +35,43 @@ pub(crate) fn run(
         s.coefficients_at(m, &u);
         prev.copy_from_slice(&u);
         let (steps, cg_rel) = pcg(m, &s.a, m.f, &mut u, cg_max, params.cg_tol);
-        let rc = rel_change(&u, &prev);
-        let j = energy_of(m, &u, &mut s.g);
-        if !(j.is_finite() && rc.is_finite()) {
-            return Err(Error::numerical(format!(
-                "IRLS iterate became non-finite at iteration {}",
-                k + 1
-            )));
-        }
-        log.push(j, rc, steps);
-        log.inner_residual.push(cg_rel);
+        let rc = record(m, &u, &prev, &mut s.g, &mut log, k, steps, cg_rel)?;
         if rc < params.tol {
             break;
         }
     }
     log.residual = crate::gradient::residual_of(m, &u, &mut s);
     Ok((u, log))
+}
+
+/// Logs outer iteration `k` (0-based) of one channel: `J(u)`, the relative change from
+/// `prev`, the CG steps and residual; returns the relative change. `g` is scratch of
+/// length n.
+///
+/// # Errors
+/// [`Error::Numerical`] if `J(u)` or the change is not finite.
+#[allow(clippy::too_many_arguments)]
+fn record(
+    m: &Model<'_>,
+    u: &[f64],
+    prev: &[f64],
+    g: &mut [f64],
+    log: &mut ChannelLog,
+    k: usize,
+    steps: usize,
+    cg_rel: f64,
+) -> Result<f64, Error> {
+    let rc = rel_change(u, prev);
+    let j = energy_of(m, u, g);
+    if !(j.is_finite() && rc.is_finite()) {
+        return Err(Error::numerical(format!(
+            "IRLS iterate became non-finite at iteration {}",
+            k + 1
+        )));
+    }
+    log.push(j, rc, steps);
+    log.inner_residual.push(cg_rel);
+    Ok(rc)
 }
 
 /// [`run`] for several channels at once (the separate mode: each channel its own model,
@@ -121,16 +142,17 @@ pub(crate) fn run_batch(
             for l in 0..n {
                 u[c][l] = xb[l * d + slot];
             }
-            let rc = rel_change(&u[c], &prev);
-            let j = energy_of(&ms[c], &u[c], &mut s.g);
-            if !(j.is_finite() && rc.is_finite()) {
-                return Err(Error::numerical(format!(
-                    "IRLS iterate became non-finite at iteration {}",
-                    k + 1
-                )));
-            }
-            logs[c].push(j, rc, st.steps[slot]);
-            logs[c].inner_residual.push(st.rel_residual[slot]);
+            let (steps, cg_rel) = (st.steps[slot], st.rel_residual[slot]);
+            let rc = record(
+                &ms[c],
+                &u[c],
+                &prev,
+                &mut s.g,
+                &mut logs[c],
+                k,
+                steps,
+                cg_rel,
+            )?;
             if rc >= params.tol {
                 still.push(c);
             }

@@ -124,10 +124,7 @@ pub fn solve(
         .map(|fc| {
             let m = Model::new_unchecked(graph, &w, fc, beta_factor, params);
             if m.flat {
-                // u = f is the exact minimiser; iterating would only add rounding error
-                let mut g = vec![0.0; n];
-                let log = ChannelLog::start(m.eps, crate::energy::energy_of(&m, fc, &mut g));
-                return Ok((fc.clone(), log));
+                return Ok(flat_channel(&m));
             }
             match (params.scheme, &pattern) {
                 (Scheme::Pfb, _) => pfb::run(&m, params),
@@ -157,7 +154,6 @@ fn solve_irls_batched(
     outer: usize,
     cg_max: usize,
 ) -> Result<Solution, Error> {
-    let n = graph.n_vertices();
     let ms: Vec<Model<'_>> = f
         .iter()
         .map(|fc| Model::new_unchecked(graph, &w, fc, beta_factor, params))
@@ -174,15 +170,11 @@ fn solve_irls_batched(
     let mut solved = solved.into_iter().flatten();
     let mut u = Vec::with_capacity(ms.len());
     let mut log = Vec::with_capacity(ms.len());
-    for (m, fc) in ms.iter().zip(f) {
+    for m in &ms {
         if m.flat {
-            // u = f is the exact minimiser; iterating would only add rounding error
-            let mut g = vec![0.0; n];
-            log.push(ChannelLog::start(
-                m.eps,
-                crate::energy::energy_of(m, fc, &mut g),
-            ));
-            u.push(fc.clone());
+            let (uc, lc) = flat_channel(m);
+            u.push(uc);
+            log.push(lc);
         } else {
             let (uc, lc) = solved
                 .next()
@@ -191,8 +183,15 @@ fn solve_irls_batched(
             log.push(lc);
         }
     }
-    drop(ms);
     Ok(Solution { u, log, weights: w })
+}
+
+/// A channel constant on every weighted edge: `u = f` is the exact minimiser (iterating
+/// would only add rounding error), with a log of no iterations.
+fn flat_channel(m: &Model<'_>) -> (Vec<f64>, ChannelLog) {
+    let mut g = vec![0.0; m.n()];
+    let log = ChannelLog::start(m.eps, crate::energy::energy_of(m, m.f, &mut g));
+    (m.f.to_vec(), log)
 }
 
 /// `|u - prev|_2 / |prev|_2` (with `|prev|` floored at the smallest positive normal number).
