@@ -21,10 +21,13 @@
 //! converged when `||C y|| <= tol * theta`. Blocks handle repeated eigenvalues (up to the
 //! block size) and make each Cholesky solve work on several right-hand sides at once.
 //!
-//! Solves: for supernodal factors and 2 to 8 right-hand sides, an own kernel sweeps each
-//! supernode column once with the right-hand sides interleaved (`[f64; b]` per row, AVX2
-//! when available), which was about twice as fast as faer's multi-right-hand-side solve
-//! on mesh 317; otherwise faer's solve.
+//! Solves: for 2 to 8 right-hand sides, own kernels sweep the factor with the right-hand
+//! sides interleaved (`[f64; b]` per row, AVX2 when available): for supernodal factors
+//! each supernode column once, with its off-diagonal rows gathered once per supernode
+//! (about twice as fast as faer's multi-right-hand-side solve on mesh 317), and from 200k
+//! rows the independent subtrees of the elimination tree on several threads; for
+//! simplicial factors (many benchmark meshes) faer's column sweep, same operations, same
+//! bits. Otherwise faer's solve.
 //!
 //! Small problems (n <= 400, or fewer non-trivial dimensions than the Lanczos basis
 //! needs) use a dense eigendecomposition of `L + alpha P_c` where `P_c` projects onto the
@@ -44,6 +47,7 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMat, SymbolicSparseColMat};
 use faer::{Accum, Mat, MatMut, MatRef, Side};
 use faer::{Conj, Par};
+use std::ops::Range;
 
 /// Default number of non-trivial eigenpairs.
 pub const DEFAULT_K: usize = 15;
@@ -376,6 +380,8 @@ struct Factor {
     /// Supernodal layout copied out of `symbolic` for [`Factor::solve`]'s own kernel,
     /// `None` when faer chose the simplicial factorisation.
     supernodes: Option<Supernodes>,
+    /// The same for a simplicial factorisation.
+    simplicial: Option<Simplicial>,
 }
 
 /// Supernode `s` covers factor columns `begin[s]..begin[s+1]`, its off-diagonal row
@@ -386,13 +392,175 @@ struct Supernodes {
     begin: Vec<usize>,
     row_ptr: Vec<usize>,
     val_ptr: Vec<usize>,
-    rows: Vec<usize>,
+    rows: Vec<u32>,
+    /// Longest off-diagonal pattern of a supernode (the sweep's gather buffer).
+    max_pattern: usize,
     /// `fwd[i]`: original index of permuted row `i`.
     fwd: Vec<usize>,
+    /// Subtrees swept on several threads (large factors only).
+    split: Option<TreeSplit>,
+}
+
+#[cfg(test)]
+impl Supernodes {
+    /// The structure without the split (test helper).
+    fn clone_structure(&self) -> Supernodes {
+        Supernodes {
+            begin: self.begin.clone(),
+            row_ptr: self.row_ptr.clone(),
+            val_ptr: self.val_ptr.clone(),
+            rows: self.rows.clone(),
+            max_pattern: self.max_pattern,
+            fwd: self.fwd.clone(),
+            split: None,
+        }
+    }
+}
+
+/// From this many rows on (with a parallel [`Par`]), the supernodal sweeps run the
+/// independent subtrees of the elimination tree on rayon's threads ([`TreeSplit`]).
+/// The largest subtree task holds at most `1 / SPLIT_PIECES` of the factor.
+const SPLIT_PIECES: usize = 16;
+
+/// One task of a [`TreeSplit`]: the supernodes `sns` (whole subtrees, consecutive in
+/// postorder), whose columns are the factor rows `lo..hi`.
+struct SplitTask {
+    sns: Range<usize>,
+    lo: usize,
+    hi: usize,
+    /// Rows outside `lo..hi` (all in top supernodes) that the task's patterns reach,
+    /// increasing; they follow the own rows in the task's buffer.
+    touched: Vec<usize>,
+}
+
+/// A partition of the supernodal elimination tree into subtree tasks, which touch
+/// disjoint rows except for the rows of the remaining `top` supernodes (their common
+/// ancestors), for [`Supernodes::sweep_split`]. It depends on the factor's structure only,
+/// never on the number of threads.
+struct TreeSplit {
+    tasks: Vec<SplitTask>,
+    /// Supernodes in no task, increasing (postorder: children before their parent).
+    top: Vec<usize>,
+    /// For each pattern entry `p` of a task's supernode, the index of row `rows[p]` in the
+    /// task's buffer (`row - lo` for own rows, `hi - lo + k` for `touched[k]`).
+    slots: Vec<u32>,
+}
+
+impl TreeSplit {
+    /// The split of the supernodes (`begin`, `row_ptr`, `val_ptr`, `rows` as in
+    /// [`Supernodes`]) into subtree tasks of at most `1 / pieces` of the values each.
+    /// `None` when the tree gives fewer than two tasks or is not in postorder.
+    fn new(
+        begin: &[usize],
+        row_ptr: &[usize],
+        val_ptr: &[usize],
+        rows: &[u32],
+        pieces: usize,
+    ) -> Option<TreeSplit> {
+        const NONE: usize = usize::MAX;
+        let ns = begin.len() - 1;
+        let n = begin[ns];
+        let mut col_sn = vec![0u32; n];
+        for s in 0..ns {
+            col_sn[begin[s]..begin[s + 1]].fill(s as u32);
+        }
+        let mut parent = vec![NONE; ns];
+        let mut work: Vec<usize> = (0..ns).map(|s| val_ptr[s + 1] - val_ptr[s]).collect();
+        let mut first: Vec<usize> = (0..ns).collect();
+        let mut size = vec![1usize; ns];
+        for s in 0..ns {
+            if row_ptr[s + 1] > row_ptr[s] {
+                let p = col_sn[rows[row_ptr[s]] as usize] as usize;
+                if p <= s {
+                    return None;
+                }
+                parent[s] = p;
+                work[p] += work[s];
+                first[p] = first[p].min(first[s]);
+                size[p] += size[s];
+            }
+        }
+        // a subtree must be the contiguous range first..=s (postorder)
+        if (0..ns).any(|s| size[s] != s + 1 - first[s]) {
+            return None;
+        }
+        let total: usize = (0..ns)
+            .filter(|&s| parent[s] == NONE)
+            .map(|s| work[s])
+            .sum();
+        let limit = total.div_ceil(pieces.max(1));
+        let mut children: Vec<Vec<usize>> = vec![Vec::new(); ns];
+        let mut stack = Vec::new();
+        for (s, &p) in parent.iter().enumerate() {
+            match p {
+                NONE => stack.push(s),
+                p => children[p].push(s),
+            }
+        }
+        let mut top = Vec::new();
+        let mut ranges: Vec<(Range<usize>, usize)> = Vec::new();
+        while let Some(s) = stack.pop() {
+            if work[s] <= limit {
+                ranges.push((first[s]..s + 1, work[s]));
+            } else {
+                top.push(s);
+                stack.extend_from_slice(&children[s]);
+            }
+        }
+        ranges.sort_by_key(|r| r.0.start);
+        // merge neighbouring subtrees (adjacent in postorder) up to the limit
+        let mut merged: Vec<(Range<usize>, usize)> = Vec::new();
+        for (r, w) in ranges {
+            match merged.last_mut() {
+                Some((m, mw)) if m.end == r.start && *mw + w <= limit => {
+                    m.end = r.end;
+                    *mw += w;
+                }
+                _ => merged.push((r, w)),
+            }
+        }
+        if merged.len() < 2 {
+            return None;
+        }
+        top.sort_unstable();
+        let mut slots = vec![0u32; rows.len()];
+        let tasks: Vec<SplitTask> = merged
+            .into_iter()
+            .map(|(sns, _)| {
+                let (lo, hi) = (begin[sns.start], begin[sns.end]);
+                let mut touched: Vec<usize> = rows[row_ptr[sns.start]..row_ptr[sns.end]]
+                    .iter()
+                    .map(|&r| r as usize)
+                    .filter(|r| !(lo..hi).contains(r))
+                    .collect();
+                touched.sort_unstable();
+                touched.dedup();
+                for p in row_ptr[sns.start]..row_ptr[sns.end] {
+                    let r = rows[p] as usize;
+                    slots[p] = if (lo..hi).contains(&r) {
+                        (r - lo) as u32
+                    } else {
+                        // present: `touched` holds every outside row of these patterns
+                        (hi - lo + touched.partition_point(|&t| t < r)) as u32
+                    };
+                }
+                SplitTask {
+                    sns,
+                    lo,
+                    hi,
+                    touched,
+                }
+            })
+            .collect();
+        Some(TreeSplit { tasks, top, slots })
+    }
 }
 
 impl Supernodes {
-    fn new(symbolic: &SymbolicCholesky<u32>) -> Option<Self> {
+    /// The supernodal structure of `symbolic` (`None` for a simplicial factor), with the
+    /// subtrees split into tasks of at most `1 / pieces` of the factor when `split_pieces`
+    /// is given.
+    fn new(symbolic: &SymbolicCholesky<u32>, split_pieces: Option<usize>) -> Option<Self> {
         let SymbolicCholeskyRaw::Supernodal(sn) = symbolic.raw() else {
             return None;
         };
@@ -414,26 +582,263 @@ impl Supernodes {
             .iter()
             .map(|&x| x as usize)
             .collect();
-        let rows: Vec<usize> = sn.row_idx().iter().map(|&x| x as usize).collect();
+        let rows: Vec<u32> = sn.row_idx().to_vec();
         let fwd: Vec<usize> = match symbolic.perm() {
             Some(p) => p.arrays().0.iter().map(|&x| x as usize).collect(),
             None => (0..n).collect(),
         };
+        let max_pattern = row_ptr.windows(2).map(|w| w[1] - w[0]).max().unwrap_or(0);
+        let split = split_pieces.and_then(|p| TreeSplit::new(&begin, &row_ptr, &val_ptr, &rows, p));
         Some(Supernodes {
             begin,
             row_ptr,
             val_ptr,
             rows,
+            max_pattern,
             fwd,
+            split,
         })
     }
 
-    /// Solves `G G^T y = x` in place for the `B` interleaved right-hand sides `x` (one
-    /// `[f64; B]` per row): a column-oriented forward sweep over the supernodes, then the
-    /// transposed sweep backwards, one pass over the factor each, with the `B`
-    /// right-hand sides updated together.
+    /// The forward (`G y = x`) step of supernodes `sns` in increasing order, on the buffer
+    /// `x` whose row `r` holds factor row `r + off` for the supernodes' own columns;
+    /// pattern entry `p` of a supernode updates `x[idx[p]]` (`idx` = `rows` and `off` = 0
+    /// for the whole vector; a task's slot map for a subtree buffer, see [`TreeSplit`]).
+    ///
+    /// The rows of a supernode's off-diagonal pattern are gathered into `tmp` once per
+    /// supernode and scattered back once, instead of being visited once per column of the
+    /// supernode. Every entry of `x` still receives the same updates in the same order, so
+    /// the result is bit for bit that of the per-column scatter (tested against it); on
+    /// 317 subdivided (443k rows) the Lanczos phase took 5.3 -> 5.0 s.
     #[inline(always)]
-    fn sweep<const B: usize>(&self, values: &[f64], x: &mut [[f64; B]]) {
+    fn fwd_range<const B: usize>(
+        &self,
+        values: &[f64],
+        sns: Range<usize>,
+        idx: &[u32],
+        off: usize,
+        x: &mut [[f64; B]],
+        tmp: &mut Vec<[f64; B]>,
+    ) {
+        for s in sns {
+            let (c0, w) = (self.begin[s] - off, self.begin[s + 1] - self.begin[s]);
+            let pat = &idx[self.row_ptr[s]..self.row_ptr[s + 1]];
+            let ld = w + pat.len();
+            let blk = &values[self.val_ptr[s]..self.val_ptr[s + 1]];
+            tmp.clear();
+            tmp.extend(pat.iter().map(|&i| x[i as usize]));
+            for jj in 0..w {
+                let col = &blk[jj * ld..(jj + 1) * ld];
+                let d = 1.0 / col[jj];
+                let mut xj = x[c0 + jj];
+                for v in &mut xj {
+                    *v *= d;
+                }
+                x[c0 + jj] = xj;
+                let (diag_part, below) = col.split_at(w);
+                for (t, &l) in x[c0 + jj + 1..c0 + w].iter_mut().zip(&diag_part[jj + 1..]) {
+                    for r in 0..B {
+                        t[r] -= l * xj[r];
+                    }
+                }
+                for (t, &l) in tmp.iter_mut().zip(below) {
+                    for r in 0..B {
+                        t[r] -= l * xj[r];
+                    }
+                }
+            }
+            for (&i, t) in pat.iter().zip(tmp.iter()) {
+                x[i as usize] = *t;
+            }
+        }
+    }
+
+    /// The backward (`G^T y = x`) step of supernodes `sns` in decreasing order; buffer and
+    /// indices as in [`Self::fwd_range`]. Reads the pattern rows (already final), writes
+    /// only the supernodes' own columns.
+    #[inline(always)]
+    fn bwd_range<const B: usize>(
+        &self,
+        values: &[f64],
+        sns: Range<usize>,
+        idx: &[u32],
+        off: usize,
+        x: &mut [[f64; B]],
+        tmp: &mut Vec<[f64; B]>,
+    ) {
+        for s in sns.rev() {
+            let (c0, w) = (self.begin[s] - off, self.begin[s + 1] - self.begin[s]);
+            let pat = &idx[self.row_ptr[s]..self.row_ptr[s + 1]];
+            let ld = w + pat.len();
+            let blk = &values[self.val_ptr[s]..self.val_ptr[s + 1]];
+            tmp.clear();
+            tmp.extend(pat.iter().map(|&i| x[i as usize]));
+            for jj in (0..w).rev() {
+                let col = &blk[jj * ld..(jj + 1) * ld];
+                let (diag_part, below) = col.split_at(w);
+                let mut acc = x[c0 + jj];
+                for (t, &l) in tmp.iter().zip(below) {
+                    for r in 0..B {
+                        acc[r] -= l * t[r];
+                    }
+                }
+                for (t, &l) in x[c0 + jj + 1..c0 + w].iter().zip(&diag_part[jj + 1..]) {
+                    for r in 0..B {
+                        acc[r] -= l * t[r];
+                    }
+                }
+                let d = 1.0 / diag_part[jj];
+                for v in &mut acc {
+                    *v *= d;
+                }
+                x[c0 + jj] = acc;
+            }
+        }
+    }
+
+    /// [`Self::fwd_range`] (`forward`) or [`Self::bwd_range`] compiled with AVX2 (4-wide
+    /// vectors for the `B` right-hand sides).
+    ///
+    /// # Safety
+    /// The CPU must support AVX2.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn range_avx2<const B: usize>(
+        &self,
+        forward: bool,
+        values: &[f64],
+        sns: Range<usize>,
+        idx: &[u32],
+        off: usize,
+        x: &mut [[f64; B]],
+        tmp: &mut Vec<[f64; B]>,
+    ) {
+        if forward {
+            self.fwd_range::<B>(values, sns, idx, off, x, tmp)
+        } else {
+            self.bwd_range::<B>(values, sns, idx, off, x, tmp)
+        }
+    }
+
+    /// [`Self::fwd_range`] / [`Self::bwd_range`] with AVX2 when the CPU has it (same
+    /// operations in the same order, no FMA, hence bit-identical results), the baseline
+    /// instruction set otherwise.
+    #[allow(clippy::too_many_arguments)]
+    fn range_dispatch<const B: usize>(
+        &self,
+        forward: bool,
+        values: &[f64],
+        sns: Range<usize>,
+        idx: &[u32],
+        off: usize,
+        x: &mut [[f64; B]],
+        tmp: &mut Vec<[f64; B]>,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 support was just checked.
+            unsafe { self.range_avx2::<B>(forward, values, sns, idx, off, x, tmp) };
+            return;
+        }
+        if forward {
+            self.fwd_range::<B>(values, sns, idx, off, x, tmp)
+        } else {
+            self.bwd_range::<B>(values, sns, idx, off, x, tmp)
+        }
+    }
+
+    /// Solves `G G^T y = x` in place for the `B` interleaved right-hand sides `x` (one
+    /// `[f64; B]` per row), on one thread: a column-oriented forward sweep over the
+    /// supernodes, then the transposed sweep backwards, one pass over the factor each,
+    /// with the `B` right-hand sides updated together.
+    fn sweep_dispatch<const B: usize>(&self, values: &[f64], x: &mut [[f64; B]]) {
+        let mut tmp = Vec::with_capacity(self.max_pattern);
+        let ns = self.begin.len() - 1;
+        self.range_dispatch::<B>(true, values, 0..ns, &self.rows, 0, x, &mut tmp);
+        self.range_dispatch::<B>(false, values, 0..ns, &self.rows, 0, x, &mut tmp);
+    }
+
+    /// [`Self::sweep_dispatch`] with the subtrees of [`TreeSplit`] on rayon's threads.
+    ///
+    /// Forward: each task sweeps its subtrees on a private buffer (its own rows, then
+    /// zeros for the top rows it updates); the buffers are then merged in task order (own
+    /// rows copied, top-row updates added), and the top supernodes swept in order. So the
+    /// updates a top row receives from one task are summed before they are added to it:
+    /// the result differs from the one-thread sweep by rounding (relative `1e-16` per
+    /// update) but does not depend on the number of threads, because the split depends on
+    /// the factor only. Backward: the top supernodes first, then every task on its own
+    /// rows with the (final) top rows it reads copied in, which is the one-thread sweep's
+    /// arithmetic exactly.
+    fn sweep_split<const B: usize>(&self, split: &TreeSplit, values: &[f64], x: &mut [[f64; B]]) {
+        use rayon::prelude::*;
+        let bufs: Vec<Vec<[f64; B]>> = split
+            .tasks
+            .par_iter()
+            .map(|t| {
+                let mut buf = Vec::with_capacity(t.hi - t.lo + t.touched.len());
+                buf.extend_from_slice(&x[t.lo..t.hi]);
+                buf.resize(t.hi - t.lo + t.touched.len(), [0.0; B]);
+                let mut tmp = Vec::with_capacity(self.max_pattern);
+                self.range_dispatch::<B>(
+                    true,
+                    values,
+                    t.sns.clone(),
+                    &split.slots,
+                    t.lo,
+                    &mut buf,
+                    &mut tmp,
+                );
+                buf
+            })
+            .collect();
+        for (t, buf) in split.tasks.iter().zip(&bufs) {
+            let len = t.hi - t.lo;
+            x[t.lo..t.hi].copy_from_slice(&buf[..len]);
+            for (&row, d) in t.touched.iter().zip(&buf[len..]) {
+                for r in 0..B {
+                    x[row][r] += d[r];
+                }
+            }
+        }
+        drop(bufs);
+        let mut tmp = Vec::with_capacity(self.max_pattern);
+        for &s in &split.top {
+            self.range_dispatch::<B>(true, values, s..s + 1, &self.rows, 0, x, &mut tmp);
+        }
+        for &s in split.top.iter().rev() {
+            self.range_dispatch::<B>(false, values, s..s + 1, &self.rows, 0, x, &mut tmp);
+        }
+        let done: Vec<Vec<[f64; B]>> = split
+            .tasks
+            .par_iter()
+            .map(|t| {
+                let mut buf = Vec::with_capacity(t.hi - t.lo + t.touched.len());
+                buf.extend_from_slice(&x[t.lo..t.hi]);
+                buf.extend(t.touched.iter().map(|&row| x[row]));
+                let mut tmp = Vec::with_capacity(self.max_pattern);
+                self.range_dispatch::<B>(
+                    false,
+                    values,
+                    t.sns.clone(),
+                    &split.slots,
+                    t.lo,
+                    &mut buf,
+                    &mut tmp,
+                );
+                buf.truncate(t.hi - t.lo);
+                buf
+            })
+            .collect();
+        for (t, buf) in split.tasks.iter().zip(done) {
+            x[t.lo..t.hi].copy_from_slice(&buf);
+        }
+    }
+
+    /// [`Self::sweep`] as it was before the pattern gather: every column scatters into
+    /// the rows of `x` directly (the test reference for the gathered sweep).
+    #[cfg(test)]
+    fn sweep_scatter<const B: usize>(&self, values: &[f64], x: &mut [[f64; B]]) {
         let ns = self.begin.len() - 1;
         for s in 0..ns {
             let (c0, w) = (self.begin[s], self.begin[s + 1] - self.begin[s]);
@@ -455,7 +860,7 @@ impl Supernodes {
                     }
                 }
                 for (&i, &l) in pat.iter().zip(below) {
-                    let t = &mut x[i];
+                    let t = &mut x[i as usize];
                     for r in 0..B {
                         t[r] -= l * xj[r];
                     }
@@ -472,7 +877,7 @@ impl Supernodes {
                 let (diag_part, below) = col.split_at(w);
                 let mut acc = x[c0 + jj];
                 for (&i, &l) in pat.iter().zip(below) {
-                    let t = &x[i];
+                    let t = &x[i as usize];
                     for r in 0..B {
                         acc[r] -= l * t[r];
                     }
@@ -491,7 +896,111 @@ impl Supernodes {
         }
     }
 
-    /// [`Self::sweep`] compiled with AVX2 (4-wide vectors for the `B` right-hand sides).
+    /// `rhs <- (L + sI)^{-1} rhs` for the `B` columns of the column-major `rhs`.
+    fn solve<const B: usize>(&self, values: &[f64], rhs: &mut [f64]) {
+        interleaved_solve::<B>(&self.fwd, rhs, |x| match &self.split {
+            Some(split) => self.sweep_split::<B>(split, values, x),
+            None => self.sweep_dispatch::<B>(values, x),
+        })
+    }
+}
+
+/// `rhs <- (L + sI)^{-1} rhs` for the `B` columns of the column-major `rhs` through
+/// `sweep`, which solves `G G^T y = x` in place for the rows `x` in the factor's order
+/// (`x[i] = rhs[.., fwd[i]]`, the `B` right-hand sides interleaved per row).
+fn interleaved_solve<const B: usize>(
+    fwd: &[usize],
+    rhs: &mut [f64],
+    sweep: impl FnOnce(&mut [[f64; B]]),
+) {
+    let n = fwd.len();
+    // gather in the factor's order without zero-filling first
+    let mut x: Vec<[f64; B]> = fwd
+        .iter()
+        .map(|&f| std::array::from_fn(|r| rhs[r * n + f]))
+        .collect();
+    sweep(&mut x);
+    for (xi, &f) in x.iter().zip(fwd) {
+        for r in 0..B {
+            rhs[r * n + f] = xi[r];
+        }
+    }
+}
+
+/// A simplicial factor's column structure (`col_ptr`, `rows`: column `j` holds
+/// `rows[col_ptr[j]..col_ptr[j + 1]]`, diagonal first, as faer stores it) for the
+/// interleaved multi-right-hand-side solve of [`Factor::solve`].
+struct Simplicial {
+    col_ptr: Vec<usize>,
+    rows: Vec<u32>,
+    /// `fwd[i]`: original index of permuted row `i`.
+    fwd: Vec<usize>,
+}
+
+impl Simplicial {
+    /// The column structure of `symbolic`; `None` for a supernodal factor, or when a
+    /// column does not start with its diagonal or a row index is out of range.
+    fn new(symbolic: &SymbolicCholesky<u32>) -> Option<Self> {
+        let SymbolicCholeskyRaw::Simplicial(sm) = symbolic.raw() else {
+            return None;
+        };
+        let n = symbolic.nrows();
+        let col_ptr: Vec<usize> = sm.col_ptr().iter().map(|&x| x as usize).collect();
+        let rows: Vec<u32> = sm.row_idx().to_vec();
+        let well_formed = col_ptr.len() == n + 1
+            && (0..n).all(|j| col_ptr[j] < col_ptr[j + 1] && rows[col_ptr[j]] as usize == j)
+            && rows.iter().all(|&i| (i as usize) < n);
+        if !well_formed {
+            return None;
+        }
+        let fwd: Vec<usize> = match symbolic.perm() {
+            Some(p) => p.arrays().0.iter().map(|&x| x as usize).collect(),
+            None => (0..n).collect(),
+        };
+        Some(Simplicial { col_ptr, rows, fwd })
+    }
+
+    /// Solves `G G^T y = x` in place for the `B` interleaved right-hand sides: faer's
+    /// simplicial forward and transposed sweeps (`solve_lower_triangular_in_place` and its
+    /// transpose: the same operations in the same order, so the same bits; tested), with
+    /// each row's `B` values in one place instead of `B` columns apart.
+    #[inline(always)]
+    fn sweep<const B: usize>(&self, values: &[f64], x: &mut [[f64; B]]) {
+        let n = self.col_ptr.len() - 1;
+        for j in 0..n {
+            let (s, e) = (self.col_ptr[j], self.col_ptr[j + 1]);
+            let d = 1.0 / values[s];
+            let mut xj = x[j];
+            for v in &mut xj {
+                *v *= d;
+            }
+            x[j] = xj;
+            for (&i, &l) in self.rows[s + 1..e].iter().zip(&values[s + 1..e]) {
+                let t = &mut x[i as usize];
+                for r in 0..B {
+                    t[r] -= l * xj[r];
+                }
+            }
+        }
+        for j in (0..n).rev() {
+            let (s, e) = (self.col_ptr[j], self.col_ptr[j + 1]);
+            let mut acc = [0.0; B];
+            for (&i, &l) in self.rows[s + 1..e].iter().zip(&values[s + 1..e]).rev() {
+                let t = &x[i as usize];
+                for r in 0..B {
+                    acc[r] += l * t[r];
+                }
+            }
+            let d = 1.0 / values[s];
+            let mut xj = x[j];
+            for r in 0..B {
+                xj[r] = (xj[r] - acc[r]) * d;
+            }
+            x[j] = xj;
+        }
+    }
+
+    /// [`Self::sweep`] compiled with AVX2.
     ///
     /// # Safety
     /// The CPU must support AVX2.
@@ -501,33 +1010,17 @@ impl Supernodes {
         self.sweep::<B>(values, x)
     }
 
-    /// [`Self::sweep`] with AVX2 when the CPU has it (same operations in the same order,
-    /// hence bit-identical results), the baseline instruction set otherwise.
-    fn sweep_dispatch<const B: usize>(&self, values: &[f64], x: &mut [[f64; B]]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 support was just checked.
-            unsafe { self.sweep_avx2::<B>(values, x) };
-            return;
-        }
-        self.sweep::<B>(values, x)
-    }
-
     /// `rhs <- (L + sI)^{-1} rhs` for the `B` columns of the column-major `rhs`.
     fn solve<const B: usize>(&self, values: &[f64], rhs: &mut [f64]) {
-        let n = self.fwd.len();
-        // gather in the factor's order without zero-filling first
-        let mut x: Vec<[f64; B]> = self
-            .fwd
-            .iter()
-            .map(|&f| std::array::from_fn(|r| rhs[r * n + f]))
-            .collect();
-        self.sweep_dispatch::<B>(values, &mut x);
-        for (xi, &f) in x.iter().zip(&self.fwd) {
-            for r in 0..B {
-                rhs[r * n + f] = xi[r];
+        interleaved_solve::<B>(&self.fwd, rhs, |x| {
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 support was just checked.
+                unsafe { self.sweep_avx2::<B>(values, x) };
+                return;
             }
-        }
+            self.sweep::<B>(values, x)
+        })
     }
 }
 
@@ -566,22 +1059,30 @@ impl Factor {
             .map_err(|e| Error::numerical(format!("Cholesky factorisation: {e:?}")))?;
         let buf =
             MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(b, par)).map_err(oom)?;
-        let supernodes = if (2..=8).contains(&b) {
-            Supernodes::new(&symbolic)
+        let (supernodes, simplicial) = if (2..=8).contains(&b) {
+            (
+                Supernodes::new(
+                    &symbolic,
+                    (!matches!(par, Par::Seq)).then_some(SPLIT_PIECES),
+                ),
+                Simplicial::new(&symbolic),
+            )
         } else {
-            None
+            (None, None)
         };
         Ok(Factor {
             symbolic,
             values,
             buf,
             supernodes,
+            simplicial,
         })
     }
 
-    /// `rhs <- (L + sI)^{-1} rhs` for the column-major `n x b` block `rhs`. A supernodal
-    /// factor with `2 <= b <= 8` uses [`Supernodes`]' interleaved kernel, otherwise faer's
-    /// solve. Measured on mesh 317 (one thread, shared machine): 4 right-hand sides in
+    /// `rhs <- (L + sI)^{-1} rhs` for the column-major `n x b` block `rhs`. With
+    /// `2 <= b <= 8` a supernodal factor uses [`Supernodes`]' interleaved kernel and a
+    /// simplicial one [`Simplicial`]'s (faer's operations, same bits, the right-hand sides
+    /// of a row side by side instead of `n` apart); otherwise faer's solve. Measured on mesh 317 (one thread, shared machine): 4 right-hand sides in
     /// 4.5-7.5 ms with the interleaved kernel (before its AVX2 build, which cut another
     /// 32% of its instructions on mesh 21 under callgrind) against 7-11 ms with faer's
     /// solve; for one right-hand side faer's solve is as fast or faster.
@@ -599,6 +1100,19 @@ impl Factor {
                 _ => {}
             }
         }
+        if let Some(sm) = &self.simplicial {
+            let v = &self.values;
+            match b {
+                2 => return sm.solve::<2>(v, rhs),
+                3 => return sm.solve::<3>(v, rhs),
+                4 => return sm.solve::<4>(v, rhs),
+                5 => return sm.solve::<5>(v, rhs),
+                6 => return sm.solve::<6>(v, rhs),
+                7 => return sm.solve::<7>(v, rhs),
+                8 => return sm.solve::<8>(v, rhs),
+                _ => {}
+            }
+        }
         let n = self.symbolic.nrows();
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, b);
         LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
@@ -613,9 +1127,11 @@ impl Factor {
 /// From this many rows on, faer's kernels (factorisation, Gram-Schmidt products) run on
 /// rayon's pool, so one large mesh uses both cores there. Measured on 317 subdivided
 /// (443k rows): the spectra command 8.69 s on one thread, 8.21 s on two, the artifact the
-/// same bytes as the sequential one. The supernodal sweeps stay sequential: splitting the
-/// four right-hand sides over two threads was slower (10.3 s; each thread streams the
-/// whole factor).
+/// same bytes as the sequential one. From the same size on, the supernodal sweeps run the
+/// independent subtrees of the elimination tree on the pool ([`TreeSplit`]; splitting the
+/// four right-hand sides over two threads instead was slower, 10.3 s, since each thread
+/// streamed the whole factor). 1.77M rows: the solves 15.3 -> 12.4 s of a 38.7 -> 36.7 s
+/// spectra command; a third of the factor stays in the sequential top supernodes.
 const PAR_FROM_ROWS: usize = 200_000;
 
 /// Shift-invert thick-restart block Lanczos; returns the `nev` Ritz vectors of largest
@@ -966,10 +1482,16 @@ mod tests {
                 let x0: Vec<[f64; 4]> = (0..n)
                     .map(|i| [rhs[i], rhs[n + i], rhs[2 * n + i], rhs[3 * n + i]])
                     .collect();
-                let (mut xa, mut xb) = (x0.clone(), x0);
-                sn.sweep::<4>(&f.values, &mut xa);
+                let (mut xa, mut xb, mut xc) = (x0.clone(), x0.clone(), x0);
+                let ns = sn.begin.len() - 1;
+                let mut tmp = Vec::new();
+                sn.fwd_range::<4>(&f.values, 0..ns, &sn.rows, 0, &mut xa, &mut tmp);
+                sn.bwd_range::<4>(&f.values, 0..ns, &sn.rows, 0, &mut xa, &mut tmp);
                 sn.sweep_dispatch::<4>(&f.values, &mut xb);
                 assert_eq!(xa, xb);
+                // the gathered sweep performs the per-column scatter's operations exactly
+                sn.sweep_scatter::<4>(&f.values, &mut xc);
+                assert_eq!(xa, xc);
             }
             for c in 0..b {
                 let xc = &x[c * n..(c + 1) * n];
@@ -983,6 +1505,92 @@ mod tests {
                     "b {b} column {c}: residual {res:e}"
                 );
             }
+        }
+    }
+
+    /// The subtree-parallel sweep: a real split (several tasks and a top), the solution of
+    /// the system (small residual), within rounding of the one-thread sweep, and the same
+    /// bits on one thread and on two (the split does not depend on the thread count).
+    #[test]
+    fn split_sweep_solves_and_does_not_depend_on_the_thread_count() {
+        let l = grid8(70);
+        let n = l.n;
+        let s = 1e-3;
+        let a = shifted_lower(&l, s).unwrap();
+        let f = Factor::new(&a, 4, SupernodalThreshold::FORCE_SUPERNODAL, Par::Seq).unwrap();
+        let mut sn = f.supernodes.unwrap();
+        assert!(sn.split.is_none(), "a sequential factor is not split");
+        sn.split = TreeSplit::new(&sn.begin, &sn.row_ptr, &sn.val_ptr, &sn.rows, 8);
+        let split = sn.split.as_ref().expect("the grid's tree splits");
+        assert!(split.tasks.len() >= 2 && !split.top.is_empty());
+        // tasks cover disjoint column ranges, and every supernode is in a task or the top
+        let in_tasks: usize = split.tasks.iter().map(|t| t.sns.len()).sum();
+        assert_eq!(in_tasks + split.top.len(), sn.begin.len() - 1);
+        assert!(split.tasks.windows(2).all(|w| w[0].hi <= w[1].lo));
+        let mut rng = SplitMix(7);
+        let rhs: Vec<f64> = (0..n * 4).map(|_| rng.next_f64()).collect();
+        let run = |threads: usize| {
+            let mut x = rhs.clone();
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| sn.solve::<4>(&f.values, &mut x));
+            x
+        };
+        let (x1, x2) = (run(1), run(2));
+        assert_eq!(x1, x2);
+        let mut x_seq = rhs.clone();
+        let seq = sn.clone_structure();
+        seq.solve::<4>(&f.values, &mut x_seq);
+        let scale = x_seq.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = x1
+            .iter()
+            .zip(&x_seq)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(
+            diff <= 1e-12 * scale,
+            "split vs one-thread sweep: {diff:e} of {scale:e}"
+        );
+        for c in 0..4 {
+            let xc = &x1[c * n..(c + 1) * n];
+            let ax = l.matvec_unchecked(xc);
+            let res = (0..n)
+                .map(|i| (ax[i] + s * xc[i] - rhs[c * n + i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(
+                res < 1e-9 * norm2(&rhs[c * n..(c + 1) * n]),
+                "column {c}: {res:e}"
+            );
+        }
+    }
+
+    /// The interleaved simplicial kernel performs faer's simplicial solve exactly (same
+    /// bits), for every block size it serves.
+    #[test]
+    fn interleaved_simplicial_solve_is_faers_bit_for_bit() {
+        let l = grid8(30);
+        let n = l.n;
+        let a = shifted_lower(&l, 1e-3).unwrap();
+        for b in [1, 2, 3, 4, 8] {
+            let mut f =
+                Factor::new(&a, b, SupernodalThreshold::FORCE_SIMPLICIAL, Par::Seq).unwrap();
+            assert!(f.supernodes.is_none());
+            assert_eq!(f.simplicial.is_some(), (2..=8).contains(&b));
+            let mut rng = SplitMix(30 + b as u64);
+            let rhs: Vec<f64> = (0..n * b).map(|_| rng.next_f64() - 0.5).collect();
+            let mut own = rhs.clone();
+            f.solve(&mut own, b, Par::Seq);
+            let mut faer_x = rhs.clone();
+            LltRef::new(&f.symbolic, &f.values).solve_in_place_with_conj(
+                Conj::No,
+                MatMut::from_column_major_slice_mut(&mut faer_x, n, b),
+                Par::Seq,
+                MemStack::new(&mut f.buf),
+            );
+            assert_eq!(own, faer_x, "b = {b}");
+            assert!(own.iter().all(|v| v.is_finite()) && own != rhs);
         }
     }
 }

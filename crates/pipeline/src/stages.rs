@@ -146,7 +146,9 @@ impl Stage {
         match self {
             Stage::Curvature => 1,
             Stage::Affinity => 3,
-            Stage::Spectra => 1,
+            // 2: from 200k rows the Cholesky sweeps run subtrees in parallel (rounding-level
+            // differences there; smaller matrices give the same bytes as version 1)
+            Stage::Spectra => 2,
             // 3: per-vertex fields only (v2 also cast the per-face rays; now sdf_faces)
             Stage::Sdf => 3,
             Stage::SdfFaces => 1,
