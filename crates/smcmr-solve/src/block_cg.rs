@@ -152,7 +152,8 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
     }
     let mut r = vec![0.0; n * d];
     let mut scratch = vec![0.0; d];
-    apply_block_dot::<D, SHARED>(graph, a, x, d, &mut r, &mut scratch);
+    let checked = InRange::new(graph);
+    apply_block_dot::<D, SHARED>(&checked, a, x, d, &mut r, &mut scratch);
     for (rl, &bl) in r.iter_mut().zip(rhs) {
         *rl = bl - *rl;
     }
@@ -191,7 +192,7 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
         if !active.iter().any(|&x| x) {
             break;
         }
-        apply_block_dot::<D, SHARED>(graph, a, &p, d, &mut q, &mut pq);
+        apply_block_dot::<D, SHARED>(&checked, a, &p, d, &mut q, &mut pq);
         for c in 0..d {
             if active[c] && (pq[c].is_nan() || pq[c] <= 0.0) {
                 active[c] = false;
@@ -313,36 +314,66 @@ fn lanes<const D: usize>(v: &[f64]) -> [f64; D] {
     out
 }
 
+/// A graph whose neighbour indices were all checked to be `< n` (once per solve), so that
+/// the matrix passes gather without bounds checks.
+struct InRange<'g> {
+    graph: &'g VertexGraph,
+    n: usize,
+}
+
+impl<'g> InRange<'g> {
+    /// # Panics
+    /// If a neighbour index is `>= graph.n_vertices()` (callers pass graphs that passed
+    /// [`crate::graph_check::check_graph`]).
+    fn new(graph: &'g VertexGraph) -> Self {
+        let n = graph.n_vertices();
+        assert!(
+            graph.neighbors.iter().all(|&j| (j as usize) < n),
+            "block CG: neighbour index out of range"
+        );
+        InRange { graph, n }
+    }
+}
+
 /// `Q = (I + L_a) P` per channel (`a` shared or per channel, as in [`pcg_block_n`]), with
 /// `pq[c] = p_c . q_c` summed in vertex order in the same pass.
 #[inline(always)]
 fn apply_block_dot<const D: usize, const SHARED: bool>(
-    graph: &VertexGraph,
+    graph: &InRange<'_>,
     a: &[f64],
     p: &[f64],
     d: usize,
     q: &mut [f64],
     pq: &mut [f64],
 ) {
-    let off = &graph.offsets;
-    let nb = &graph.neighbors;
+    let off = &graph.graph.offsets;
+    let nb = &graph.graph.neighbors;
     if D > 0 {
+        // the gathers below index p without bounds checks (they were half the loop's
+        // instructions): every neighbour is < n (InRange), and p holds n blocks
+        assert!(p.len() == q.len() && p.len() == graph.n * D);
         // q_l accumulates in registers, starting from p_l and adding the entries in order:
         // the sums of the slice loop below, bit for bit
         let mut dot = [0.0; D];
         for (l, (ql, pl)) in q.chunks_exact_mut(D).zip(p.chunks_exact(D)).enumerate() {
             let pl: [f64; D] = lanes(pl);
             let mut s = pl;
-            for e in off[l]..off[l + 1] {
-                let j = nb[e] as usize;
-                let pj: [f64; D] = lanes(&p[j * D..]);
+            let (lo, hi) = (off[l], off[l + 1]);
+            let width = if SHARED { 1 } else { D };
+            for (&j, ae) in nb[lo..hi]
+                .iter()
+                .zip(a[lo * width..hi * width].chunks_exact(width))
+            {
+                let j = j as usize;
+                // SAFETY: j < n (InRange) and p.len() == n * D (asserted above)
+                let pj: [f64; D] = std::array::from_fn(|c| unsafe { *p.get_unchecked(j * D + c) });
                 if SHARED {
-                    let ae = a[e];
+                    let ae = ae[0];
                     for c in 0..D {
                         s[c] += ae * (pl[c] - pj[c]);
                     }
                 } else {
-                    let ae: [f64; D] = lanes(&a[e * D..]);
+                    let ae: [f64; D] = lanes(ae);
                     for c in 0..D {
                         s[c] += ae[c] * (pl[c] - pj[c]);
                     }

@@ -21,6 +21,7 @@ pub(crate) fn pcg(
     rtol: f64,
 ) -> (usize, f64) {
     let n = m.n();
+    let checked = InRange::new(m);
     let inv_diag = jacobi_inv_diag(m, a);
     let mut r = vec![0.0; n];
     apply_system(m, a, x, &mut r);
@@ -43,20 +44,26 @@ pub(crate) fn pcg(
         if rn <= target || rn == 0.0 {
             break;
         }
-        let pq = apply_system_dot(m, a, &p, &mut q);
+        let pq = apply_system_dot(&checked, a, &p, &mut q);
         if pq.is_nan() || pq <= 0.0 {
             break;
         }
         let step = rz / pq;
         let (mut rz_new, mut rr) = (0.0, 0.0);
-        for l in 0..n {
-            x[l] += step * p[l];
-            let rl = r[l] - step * q[l];
-            r[l] = rl;
-            let zl = rl * inv_diag[l];
-            z[l] = zl;
-            rz_new += rl * zl;
-            rr += rl * rl;
+        for ((((xl, rl), zl), (&pl, &ql)), &dl) in x[..n]
+            .iter_mut()
+            .zip(r.iter_mut())
+            .zip(z.iter_mut())
+            .zip(p.iter().zip(&q))
+            .zip(&inv_diag)
+        {
+            *xl += step * pl;
+            let ri = *rl - step * ql;
+            *rl = ri;
+            let zi = ri * dl;
+            *zl = zi;
+            rz_new += ri * zi;
+            rr += ri * ri;
         }
         let beta = rz_new / rz;
         for (pl, &zl) in p.iter_mut().zip(&z) {
@@ -77,16 +84,40 @@ fn jacobi_inv_diag(m: &Model<'_>, a: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// A model whose graph's neighbour indices were all checked to be `< n` (once per solve),
+/// so that the matrix passes gather without bounds checks.
+struct InRange<'m, 'g> {
+    m: &'m Model<'g>,
+}
+
+impl<'m, 'g> InRange<'m, 'g> {
+    /// # Panics
+    /// If a neighbour index is `>= n` (models are built on graphs that passed
+    /// [`crate::graph_check::check_graph`]).
+    fn new(m: &'m Model<'g>) -> Self {
+        let n = m.n();
+        assert!(
+            m.graph.neighbors.iter().all(|&j| (j as usize) < n),
+            "CG: neighbour index out of range"
+        );
+        InRange { m }
+    }
+}
+
 /// `q = (I + L_a) p` as [`apply_system`], returning `p . q` summed in vertex order.
-fn apply_system_dot(m: &Model<'_>, a: &[f64], p: &[f64], q: &mut [f64]) -> f64 {
+fn apply_system_dot(g: &InRange<'_, '_>, a: &[f64], p: &[f64], q: &mut [f64]) -> f64 {
+    let m = g.m;
     let off = &m.graph.offsets;
     let nb = &m.graph.neighbors;
+    // the gather below skips bounds checks: every neighbour is < n (InRange)
+    assert!(p.len() == m.n() && q.len() == m.n());
     let mut pq = 0.0;
     for (l, (ql, &pl)) in q.iter_mut().zip(p).enumerate() {
         let (lo, hi) = (off[l], off[l + 1]);
         let mut s = pl;
         for (&ae, &j) in a[lo..hi].iter().zip(&nb[lo..hi]) {
-            s += ae * (pl - p[j as usize]);
+            // SAFETY: j < n = p.len() (InRange, asserted above)
+            s += ae * (pl - unsafe { *p.get_unchecked(j as usize) });
         }
         *ql = s;
         pq += pl * s;
