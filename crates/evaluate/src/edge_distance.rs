@@ -71,6 +71,19 @@ impl EdgeGraph {
     /// connected to any source (everywhere when there is none). `sources` has one entry per
     /// vertex; a shorter mask treats the missing vertices as non-sources.
     pub fn distances_from(&self, sources: &[bool]) -> Vec<f64> {
+        self.distances_until(sources, None)
+    }
+
+    /// [`Self::distances_from`] exact at the vertices with `targets[v] == true` only: the
+    /// search stops once every target is settled, so other entries may be upper bounds
+    /// (or `+inf`). The target entries are bit for bit those of the full search (Dijkstra
+    /// settles them with the same relaxations, in the same order, before it stops).
+    /// A shorter `targets` mask treats the missing vertices as non-targets.
+    pub fn distances_to(&self, sources: &[bool], targets: &[bool]) -> Vec<f64> {
+        self.distances_until(sources, Some(targets))
+    }
+
+    fn distances_until(&self, sources: &[bool], targets: Option<&[bool]>) -> Vec<f64> {
         let n = self.offsets.len().saturating_sub(1);
         let mut dist = vec![f64::INFINITY; n];
         let mut heap = BinaryHeap::new();
@@ -78,10 +91,22 @@ impl EdgeGraph {
             dist[v] = 0.0;
             heap.push(Item(0.0, v as u32));
         }
+        let is_target = |v: usize| targets.is_none_or(|t| t.get(v).copied().unwrap_or(false));
+        let mut pending = match targets {
+            Some(t) => t.iter().take(n).filter(|&&x| x).count(),
+            None => usize::MAX,
+        };
+        let mut settled = vec![false; if targets.is_some() { n } else { 0 }];
         while let Some(Item(d, u)) = heap.pop() {
             let u = u as usize;
             if d > dist[u] {
                 continue;
+            }
+            if targets.is_some() && is_target(u) && !std::mem::replace(&mut settled[u], true) {
+                pending -= 1;
+                if pending == 0 {
+                    break;
+                }
             }
             for k in self.offsets[u]..self.offsets[u + 1] {
                 let v = self.targets[k] as usize;
@@ -147,5 +172,45 @@ mod tests {
             .distances_from(&[false; 10])
             .iter()
             .all(|x| x.is_infinite()));
+    }
+
+    /// The target-limited search agrees bit for bit with the full one at every target, on
+    /// random source and target sets of a real mesh, and stops early (leaves some vertex
+    /// unsettled) when the targets are near the sources.
+    #[test]
+    fn distances_to_matches_the_full_search_at_the_targets() {
+        let m = curvature::shapes::icosphere(1.0, 3).unwrap();
+        let g = EdgeGraph::new(&m, &MeshEdges::new(&m));
+        let n = m.n_vertices();
+        let mut state = 12345u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for trial in 0..20 {
+            let src: Vec<bool> = (0..n).map(|_| next() % 50 == 0).collect();
+            let tgt: Vec<bool> = (0..n).map(|_| next() % (3 + trial) == 0).collect();
+            let full = g.distances_from(&src);
+            let part = g.distances_to(&src, &tgt);
+            for v in (0..n).filter(|&v| tgt[v]) {
+                assert_eq!(
+                    full[v].to_bits(),
+                    part[v].to_bits(),
+                    "trial {trial} vertex {v}"
+                );
+            }
+        }
+        // one source, its own neighbours as targets: the search ends near the source
+        let mut src = vec![false; n];
+        src[0] = true;
+        let mut tgt = vec![false; n];
+        for k in g.offsets[0]..g.offsets[1] {
+            tgt[g.targets[k] as usize] = true;
+        }
+        let part = g.distances_to(&src, &tgt);
+        assert!(part.iter().any(|d| d.is_infinite()));
+        assert!(g.distances_from(&src).iter().all(|d| d.is_finite()));
     }
 }

@@ -123,19 +123,26 @@ impl<'a> Prepared<'a> {
             .map(|&f| labels[f as usize])
             .collect();
         let (labels, k) = labels::compact_labels(&per_tri);
-        let (cut, dist) = if with_cd {
-            let cut = self.edges.cut_vertex_mask(&labels, self.mesh.n_vertices());
-            let dist = self.graph.distances_from(&cut);
-            (cut, dist)
+        let cut = if with_cd {
+            self.edges.cut_vertex_mask(&labels, self.mesh.n_vertices())
         } else {
-            (Vec::new(), Vec::new())
+            Vec::new()
         };
         Seg {
             labels,
             k,
             cut,
-            dist,
+            dist: Vec::new(),
         }
+    }
+
+    /// Fills `seg.dist`, the distance to `seg`'s cut, exactly at the `targets` (the cut
+    /// vertices of the segmentations it will be compared with; CD reads no other entry).
+    fn with_dist(&self, mut seg: Seg, targets: &[bool]) -> Seg {
+        if !seg.cut.is_empty() {
+            seg.dist = self.graph.distances_to(&seg.cut, targets);
+        }
+        seg
     }
 
     fn compare(&self, s: &Seg, h: &Seg) -> Scores {
@@ -172,8 +179,10 @@ pub fn compare(mesh: &Mesh, seg: &[u32], human: &[u32]) -> Result<Scores, Error>
     let p = Prepared::new(mesh)?;
     p.check(seg, || "the segmentation".into())?;
     p.check(human, || "the human segmentation".into())?;
-    let s = p.seg(seg, true);
-    let h = p.seg(human, true);
+    let (s, h) = (p.seg(seg, true), p.seg(human, true));
+    let s_cut = s.cut.clone();
+    let s = p.with_dist(s, &h.cut);
+    let h = p.with_dist(h, &s_cut);
     Ok(p.compare(&s, &h))
 }
 
@@ -195,10 +204,18 @@ pub fn evaluate(mesh: &Mesh, seg: &[u32], humans: &[Vec<u32>]) -> Result<Scores,
     for (i, h) in humans.iter().enumerate() {
         p.check(h, || format!("human segmentation {i}"))?;
     }
-    let s = p.seg(seg, true);
-    let rows: Vec<Scores> = humans
-        .iter()
-        .map(|h| p.compare(&s, &p.seg(h, true)))
+    // our distance field is read at every human's cut vertices, each human's at ours
+    let hs: Vec<Seg> = humans.iter().map(|h| p.seg(h, true)).collect();
+    let mut any_cut = vec![false; mesh.n_vertices()];
+    for h in &hs {
+        for (a, &c) in any_cut.iter_mut().zip(&h.cut) {
+            *a |= c;
+        }
+    }
+    let s = p.with_dist(p.seg(seg, true), &any_cut);
+    let rows: Vec<Scores> = hs
+        .into_iter()
+        .map(|h| p.compare(&s, &p.with_dist(h, &s.cut)))
         .collect();
     Ok(mean_scores(&rows))
 }
