@@ -152,7 +152,9 @@ impl Stage {
             // 3: per-vertex fields only (v2 also cast the per-face rays; now sdf_faces)
             Stage::Sdf => 3,
             Stage::SdfFaces => 1,
-            Stage::Solve => 1,
+            // 2: from 200k vertices the single-channel CG sums over fixed vertex chunks in
+            // parallel (rounding-level differences there; smaller meshes unchanged)
+            Stage::Solve => 2,
             Stage::Cluster => 1,
             Stage::Labels => 3,
         }

@@ -20,6 +20,32 @@ pub(crate) fn pcg(
     max_iter: usize,
     rtol: f64,
 ) -> (usize, f64) {
+    let chunk = (m.n() >= PAR_FROM_VERTICES).then_some(CHUNK);
+    pcg_chunked(m, a, rhs, x, max_iter, rtol, chunk)
+}
+
+/// From this many vertices on, [`pcg`]'s passes run over fixed chunks of [`CHUNK`]
+/// vertices on rayon's threads, so that one channel of one large mesh (the SDF mode's
+/// step 1) uses every core. The chunks' partial sums are added in chunk order, so the
+/// result does not depend on the number of threads; it differs from the one-pass sums by
+/// rounding (which is why smaller meshes, the benchmark's, keep the one-pass sums).
+const PAR_FROM_VERTICES: usize = 200_000;
+/// Vertices per chunk of the parallel passes.
+const CHUNK: usize = 1 << 14;
+
+/// [`pcg`] with its passes over vertex chunks of `chunk` (in parallel, partial sums added
+/// in chunk order) or in one pass (`None`, the sums of the textbook loop).
+#[allow(clippy::too_many_arguments)]
+fn pcg_chunked(
+    m: &Model<'_>,
+    a: &[f64],
+    rhs: &[f64],
+    x: &mut [f64],
+    max_iter: usize,
+    rtol: f64,
+    chunk: Option<usize>,
+) -> (usize, f64) {
+    use rayon::prelude::*;
     let n = m.n();
     let checked = InRange::new(m);
     let inv_diag = jacobi_inv_diag(m, a);
@@ -36,6 +62,7 @@ pub(crate) fn pcg(
     let mut rz = dot(&r, &z);
     let mut rn = norm(&r);
     let mut it = 0;
+    let x = &mut x[..n];
     // Three passes per step instead of seven (the loop is memory-bound): q = A p with
     // p.q in the same pass; x, r, z with r.z and |r|^2 in one pass; then p. Every sum runs
     // over l in increasing order exactly as the separate `dot`/`norm` passes did, so the
@@ -44,36 +71,85 @@ pub(crate) fn pcg(
         if rn <= target || rn == 0.0 {
             break;
         }
-        let pq = apply_system_dot(&checked, a, &p, &mut q);
+        let pq = match chunk {
+            None => apply_system_dot(&checked, a, &p, &mut q, 0),
+            Some(c) => q
+                .par_chunks_mut(c)
+                .enumerate()
+                .map(|(k, qk)| apply_system_dot(&checked, a, &p, qk, k * c))
+                .collect::<Vec<f64>>()
+                .into_iter()
+                .fold(0.0, |s, v| s + v),
+        };
         if pq.is_nan() || pq <= 0.0 {
             break;
         }
         let step = rz / pq;
-        let (mut rz_new, mut rr) = (0.0, 0.0);
-        for ((((xl, rl), zl), (&pl, &ql)), &dl) in x[..n]
-            .iter_mut()
-            .zip(r.iter_mut())
-            .zip(z.iter_mut())
-            .zip(p.iter().zip(&q))
-            .zip(&inv_diag)
-        {
-            *xl += step * pl;
-            let ri = *rl - step * ql;
-            *rl = ri;
-            let zi = ri * dl;
-            *zl = zi;
-            rz_new += ri * zi;
-            rr += ri * ri;
-        }
+        let (rz_new, rr) = match chunk {
+            None => update(x, &mut r, &mut z, &p, &q, &inv_diag, step),
+            Some(c) => x
+                .par_chunks_mut(c)
+                .zip(r.par_chunks_mut(c))
+                .zip(z.par_chunks_mut(c))
+                .zip(p.par_chunks(c).zip(q.par_chunks(c)))
+                .zip(inv_diag.par_chunks(c))
+                .map(|((((xk, rk), zk), (pk, qk)), dk)| update(xk, rk, zk, pk, qk, dk, step))
+                .collect::<Vec<(f64, f64)>>()
+                .into_iter()
+                .fold((0.0, 0.0), |(s, t), (u, v)| (s + u, t + v)),
+        };
         let beta = rz_new / rz;
-        for (pl, &zl) in p.iter_mut().zip(&z) {
-            *pl = zl + beta * *pl;
+        match chunk {
+            None => direction(&mut p, &z, beta),
+            Some(c) => p
+                .par_chunks_mut(c)
+                .zip(z.par_chunks(c))
+                .for_each(|(pk, zk)| direction(pk, zk, beta)),
         }
         rz = rz_new;
         rn = rr.sqrt();
         it += 1;
     }
     (it, if rhs_norm > 0.0 { rn / rhs_norm } else { 0.0 })
+}
+
+/// `x += step p`, `r -= step q`, `z = r inv_diag` over equal-length slices, returning
+/// `(r.z, |r|^2)` summed in index order.
+#[inline(always)]
+fn update(
+    x: &mut [f64],
+    r: &mut [f64],
+    z: &mut [f64],
+    p: &[f64],
+    q: &[f64],
+    inv_diag: &[f64],
+    step: f64,
+) -> (f64, f64) {
+    let (mut rz_new, mut rr) = (0.0, 0.0);
+    for ((((xl, rl), zl), (&pl, &ql)), &dl) in x
+        .iter_mut()
+        .zip(r.iter_mut())
+        .zip(z.iter_mut())
+        .zip(p.iter().zip(q))
+        .zip(inv_diag)
+    {
+        *xl += step * pl;
+        let ri = *rl - step * ql;
+        *rl = ri;
+        let zi = ri * dl;
+        *zl = zi;
+        rz_new += ri * zi;
+        rr += ri * ri;
+    }
+    (rz_new, rr)
+}
+
+/// `p = z + beta p` over equal-length slices.
+#[inline(always)]
+fn direction(p: &mut [f64], z: &[f64], beta: f64) {
+    for (pl, &zl) in p.iter_mut().zip(z) {
+        *pl = zl + beta * *pl;
+    }
 }
 
 /// The Jacobi preconditioner of `I + L_a`: `1 / (1 + sum_j a_lj)` per vertex.
@@ -104,15 +180,18 @@ impl<'m, 'g> InRange<'m, 'g> {
     }
 }
 
-/// `q = (I + L_a) p` as [`apply_system`], returning `p . q` summed in vertex order.
-fn apply_system_dot(g: &InRange<'_, '_>, a: &[f64], p: &[f64], q: &mut [f64]) -> f64 {
+/// Rows `l0..l0 + q.len()` of `q = (I + L_a) p` as [`apply_system`], returning their
+/// `p_l q_l` summed in vertex order.
+fn apply_system_dot(g: &InRange<'_, '_>, a: &[f64], p: &[f64], q: &mut [f64], l0: usize) -> f64 {
     let m = g.m;
     let off = &m.graph.offsets;
     let nb = &m.graph.neighbors;
     // the gather below skips bounds checks: every neighbour is < n (InRange)
-    assert!(p.len() == m.n() && q.len() == m.n());
+    assert!(p.len() == m.n() && l0 + q.len() <= m.n());
     let mut pq = 0.0;
-    for (l, (ql, &pl)) in q.iter_mut().zip(p).enumerate() {
+    for (i, ql) in q.iter_mut().enumerate() {
+        let l = l0 + i;
+        let pl = p[l];
         let (lo, hi) = (off[l], off[l + 1]);
         let mut s = pl;
         for (&ae, &j) in a[lo..hi].iter().zip(&nb[lo..hi]) {
@@ -221,5 +300,47 @@ mod tests {
                 "{rel} vs {true_rel}"
             );
         }
+    }
+
+    /// The chunked (parallel) passes: the same number of steps, iterates within rounding
+    /// of the one-pass loop, and the same bits on one thread and on two.
+    #[test]
+    fn chunked_pcg_is_the_loop_up_to_rounding_whatever_the_thread_count() {
+        let mesh = curvature::shapes::icosphere(1.0, 4).unwrap();
+        let g = mesh_io::VertexGraph::new(&mesh);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let n = mesh.n_vertices();
+        let f: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
+        let w: Vec<f64> = (0..g.neighbors.len())
+            .map(|_| rng.gen_range(0.1..1.0))
+            .collect();
+        let a: Vec<f64> = (0..g.neighbors.len())
+            .map(|_| rng.gen_range(0.0..5.0))
+            .collect();
+        let m = Model::new_unchecked(&g, &w, &f, None, &SolveParams::default());
+        let run = |threads: usize, chunk: Option<usize>| {
+            let mut x = f.clone();
+            let out = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| pcg_chunked(&m, &a, &f, &mut x, 30, 0.0, chunk));
+            (out, x)
+        };
+        let ((s1, r1), x1) = run(1, Some(300));
+        let ((s2, r2), x2) = run(2, Some(300));
+        assert_eq!((s1, r1.to_bits()), (s2, r2.to_bits()));
+        assert!(x1.iter().zip(&x2).all(|(p, q)| p.to_bits() == q.to_bits()));
+        let ((s0, _), x0) = run(1, None);
+        assert_eq!(s0, s1);
+        let scale = x0.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = x0
+            .iter()
+            .zip(&x1)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        assert!(
+            diff <= 1e-10 * scale,
+            "chunked vs one pass: {diff:e} of {scale:e}"
+        );
     }
 }
