@@ -130,6 +130,68 @@ pub fn vertex_components(graph: &VertexGraph) -> (Vec<u32>, usize) {
 /// `a < b` and `t1 < t2`, ordered by edge then triangles. A non-manifold edge gives every
 /// pair of its triangles; degenerate edges (`a == b`) give none.
 pub fn edge_triangle_pairs(mesh: &Mesh) -> Vec<([u32; 2], u32, u32)> {
+    // (b, t) of every edge (a, b), a < b, bucketed by a (a counting sort), then each
+    // bucket sorted: the order of sorting all (a, b, t) at once, in linear time plus
+    // small sorts (3.5M triangles: the full sort was about a second)
+    // buckets for every index used (an invalid mesh may index past its vertices)
+    let n = mesh
+        .triangles
+        .iter()
+        .flatten()
+        .map(|&v| v as usize + 1)
+        .max()
+        .unwrap_or(0)
+        .max(mesh.n_vertices());
+    let mut start = vec![0usize; n + 2];
+    for tri in &mesh.triangles {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            if a != b {
+                start[a.min(b) as usize + 2] += 1;
+            }
+        }
+    }
+    for v in 2..n + 2 {
+        start[v] += start[v - 1];
+    }
+    let mut bucket = vec![(0u32, 0u32); start[n + 1]];
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            if a != b {
+                let slot = &mut start[a.min(b) as usize + 1];
+                bucket[*slot] = (a.max(b), t as u32);
+                *slot += 1;
+            }
+        }
+    }
+    // start[a]..start[a + 1] is now bucket a
+    let mut out = Vec::new();
+    for a in 0..n {
+        let row = &mut bucket[start[a]..start[a + 1]];
+        row.sort_unstable();
+        let mut i = 0;
+        while i < row.len() {
+            let mut j = i + 1;
+            while j < row.len() && row[j].0 == row[i].0 {
+                j += 1;
+            }
+            for x in i..j {
+                for y in x + 1..j {
+                    if row[x].1 != row[y].1 {
+                        out.push(([a as u32, row[i].0], row[x].1, row[y].1));
+                    }
+                }
+            }
+            i = j;
+        }
+    }
+    out
+}
+
+/// [`edge_triangle_pairs`] by one sort of every `(a, b, t)`: the test reference.
+#[cfg(test)]
+fn edge_triangle_pairs_by_sort(mesh: &Mesh) -> Vec<([u32; 2], u32, u32)> {
     let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(mesh.n_triangles() * 3);
     for (t, tri) in mesh.triangles.iter().enumerate() {
         for k in 0..3 {
@@ -160,8 +222,53 @@ pub fn edge_triangle_pairs(mesh: &Mesh) -> Vec<([u32; 2], u32, u32)> {
 }
 
 /// For each triangle, its neighbours across shared edges (triangles sharing two vertices),
-/// in CSR form `(offsets, neighbors)`. Non-manifold edges connect all their triangles.
+/// in CSR form `(offsets, neighbors)`, each row ascending without repeats. Non-manifold
+/// edges connect all their triangles.
 pub fn triangle_adjacency(mesh: &Mesh) -> (Vec<usize>, Vec<u32>) {
+    let nt = mesh.n_triangles();
+    let pairs = edge_triangle_pairs(mesh);
+    // both directions of every pair, bucketed by the first triangle, rows sorted and
+    // deduplicated: the CSR of sorting all pairs at once
+    let mut offsets = vec![0usize; nt + 1];
+    for &(_, t1, t2) in &pairs {
+        offsets[t1 as usize + 1] += 1;
+        offsets[t2 as usize + 1] += 1;
+    }
+    for t in 0..nt {
+        offsets[t + 1] += offsets[t];
+    }
+    let mut fill = offsets.clone();
+    let mut nb = vec![0u32; offsets[nt]];
+    for &(_, t1, t2) in &pairs {
+        for (s, t) in [(t1, t2), (t2, t1)] {
+            nb[fill[s as usize]] = t;
+            fill[s as usize] += 1;
+        }
+    }
+    // compact each sorted, deduplicated row in place
+    let mut out_off = vec![0usize; nt + 1];
+    let mut w = 0;
+    for t in 0..nt {
+        let (lo, hi) = (offsets[t], offsets[t + 1]);
+        nb[lo..hi].sort_unstable();
+        let mut last = None;
+        for r in lo..hi {
+            let x = nb[r];
+            if last != Some(x) {
+                nb[w] = x;
+                w += 1;
+                last = Some(x);
+            }
+        }
+        out_off[t + 1] = w;
+    }
+    nb.truncate(w);
+    (out_off, nb)
+}
+
+/// [`triangle_adjacency`] by one sort of all pairs: the test reference.
+#[cfg(test)]
+fn triangle_adjacency_by_sort(mesh: &Mesh) -> (Vec<usize>, Vec<u32>) {
     let nt = mesh.n_triangles();
     let mut pairs: Vec<(u32, u32)> = Vec::new();
     for (_, t1, t2) in edge_triangle_pairs(mesh) {
@@ -216,5 +323,35 @@ mod tests {
         let (off, nb) = triangle_adjacency(&m);
         assert_eq!(off[1] - off[0], 3);
         assert!(nb[off[0]..off[1]].iter().all(|&x| x < 4));
+    }
+
+    /// The bucketed edge pairs and triangle adjacency equal the sort-everything versions
+    /// exactly, on meshes with non-manifold edges, repeated triangles, degenerate
+    /// triangles and shuffled vertex numbers.
+    #[test]
+    fn bucketed_pairs_and_adjacency_equal_the_full_sorts() {
+        let mut state = 99u64;
+        let mut next = |m: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % m) as u32
+        };
+        for trial in 0..30u64 {
+            let nv = 5 + trial as usize * 3;
+            let v: Vec<[f64; 3]> = (0..nv).map(|i| [i as f64, (i * i) as f64, 1.0]).collect();
+            // a few indices past the vertices, as an unvalidated mesh may have
+            let t: Vec<[u32; 3]> = (0..3 * nv)
+                .map(|_| [next(nv as u64 + 2), next(nv as u64), next(nv as u64)])
+                .collect();
+            let mut m = two_tets();
+            m.vertices = v;
+            m.triangles = t;
+            assert_eq!(edge_triangle_pairs(&m), edge_triangle_pairs_by_sort(&m));
+            assert_eq!(triangle_adjacency(&m), triangle_adjacency_by_sort(&m));
+        }
+        let m = two_tets();
+        assert_eq!(edge_triangle_pairs(&m), edge_triangle_pairs_by_sort(&m));
+        assert!(!edge_triangle_pairs(&m).is_empty());
     }
 }
