@@ -205,7 +205,18 @@ pub fn smallest_eigenpairs_with(
     let (vecs, n_solves) = if n <= DENSE_MAX || m + 2 * b > n_eff {
         (dense_smallest(l, &consts, nev, norm)?, 0)
     } else {
-        block_lanczos(l, &consts, nev, b, m, norm, opts, &mut out.warnings)?
+        let restart_rows = (n >= PAR_FROM_ROWS).then_some(RESTART_ROWS);
+        block_lanczos(
+            l,
+            &consts,
+            nev,
+            b,
+            m,
+            norm,
+            opts,
+            restart_rows,
+            &mut out.warnings,
+        )?
     };
     out.n_solves = n_solves;
     finish(l, vecs, norm, &mut out);
@@ -1133,9 +1144,13 @@ impl Factor {
 /// streamed the whole factor). 1.77M rows: the solves 15.3 -> 12.4 s of a 38.7 -> 36.7 s
 /// spectra command; a third of the factor stays in the sequential top supernodes.
 const PAR_FROM_ROWS: usize = 200_000;
+/// Rows per block of the in-place thick restart (from [`PAR_FROM_ROWS`] rows).
+const RESTART_ROWS: usize = 1 << 16;
 
 /// Shift-invert thick-restart block Lanczos; returns the `nev` Ritz vectors of largest
-/// `theta` (smallest `lambda`) and the number of single-vector solves.
+/// `theta` (smallest `lambda`) and the number of single-vector solves. `restart_rows`:
+/// form the restart's Ritz vectors in place, that many rows at a time (`None`: as one
+/// `n x keep` product).
 #[allow(clippy::too_many_arguments)]
 fn block_lanczos(
     l: &SymCsr,
@@ -1145,6 +1160,7 @@ fn block_lanczos(
     m: usize,
     norm: f64,
     opts: &LanczosOptions,
+    restart_rows: Option<usize>,
     warnings: &mut Vec<String>,
 ) -> Result<(Vec<Vec<f64>>, usize), Error> {
     let n = l.n;
@@ -1289,6 +1305,8 @@ fn block_lanczos(
                     opts.tol
                 ));
             }
+            // the factor is done with: free it before the Ritz vectors are formed
+            drop(llt);
             let vk = MatRef::from_column_major_slice(&v[..k * n], n, k);
             let x = vk * y.as_ref().subcols(0, nev);
             return Ok((
@@ -1301,12 +1319,35 @@ fn block_lanczos(
         restarts += 1;
         // thick restart: keep the top `keep` Ritz vectors and the pending block
         let keep = (nev + (k - nev) / 2).min(k - b).max(nev);
-        let u = {
-            let vk = MatRef::from_column_major_slice(&v[..k * n], n, k);
-            vk * y.as_ref().subcols(0, keep)
-        };
-        for c in 0..keep {
-            v[c * n..(c + 1) * n].copy_from_slice(u.col_as_slice(c));
+        if let Some(block) = restart_rows {
+            // in place, a block of rows at a time: row i of V Y needs only row i of V, so
+            // the n x keep product never exists whole (1.77M rows: 380 MB less at the peak;
+            // the same vectors, bit for bit, there)
+            let mut tmp = Mat::<f64>::zeros(block, keep);
+            for r0 in (0..n).step_by(block) {
+                let rows = block.min(n - r0);
+                let len = (k - 1) * n + rows;
+                let vk = MatRef::from_column_major_slice_with_stride(&v[r0..r0 + len], rows, k, n);
+                matmul(
+                    tmp.as_mut().subrows_mut(0, rows),
+                    Accum::Replace,
+                    vk,
+                    y.as_ref().subcols(0, keep),
+                    1.0,
+                    par,
+                );
+                for c in 0..keep {
+                    v[c * n + r0..c * n + r0 + rows].copy_from_slice(&tmp.col_as_slice(c)[..rows]);
+                }
+            }
+        } else {
+            let u = {
+                let vk = MatRef::from_column_major_slice(&v[..k * n], n, k);
+                vk * y.as_ref().subcols(0, keep)
+            };
+            for c in 0..keep {
+                v[c * n..(c + 1) * n].copy_from_slice(u.col_as_slice(c));
+            }
         }
         v.copy_within(k * n..(k + b) * n, keep * n);
         t.fill(0.0);
@@ -1592,5 +1633,38 @@ mod tests {
             assert_eq!(own, faer_x, "b = {b}");
             assert!(own.iter().all(|v| v.is_finite()) && own != rhs);
         }
+    }
+
+    /// The in-place thick restart (blocks of rows) gives the eigenvectors of the one-product
+    /// restart, and both solve the problem (small residuals, several restarts taken).
+    #[test]
+    fn in_place_restart_matches_the_whole_product() {
+        let l = grid8(30);
+        let consts = Constants::new(&l);
+        let norm = l.norm_inf();
+        let opts = LanczosOptions {
+            basis_size: 20,
+            ..Default::default()
+        };
+        let run = |rows: Option<usize>| {
+            let mut w = Vec::new();
+            block_lanczos(&l, &consts, 6, 4, 20, norm, &opts, rows, &mut w).unwrap()
+        };
+        let (whole, solves) = run(None);
+        assert!(solves > 20, "restarts were taken ({solves} solves)");
+        for rows in [7, 64, 1000] {
+            let (blocks, s2) = run(Some(rows));
+            assert_eq!(solves, s2);
+            for (a, b) in whole.iter().zip(&blocks) {
+                let d = a
+                    .iter()
+                    .zip(b)
+                    .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                assert!(d <= 1e-12, "rows {rows}: {d:e}");
+            }
+        }
+        let mut out = Eigenpairs::default();
+        finish(&l, run(Some(7)).0, norm, &mut out);
+        assert!(out.warnings.is_empty(), "{:?}", out.warnings);
     }
 }
