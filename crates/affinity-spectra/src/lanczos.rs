@@ -725,6 +725,22 @@ impl Supernodes {
         x: &mut [[f64; B]],
         tmp: &mut Vec<[f64; B]>,
     ) {
+        self.range::<B>(forward, values, sns, idx, off, x, tmp)
+    }
+
+    /// [`Self::fwd_range`] (`forward`) or [`Self::bwd_range`].
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn range<const B: usize>(
+        &self,
+        forward: bool,
+        values: &[f64],
+        sns: Range<usize>,
+        idx: &[u32],
+        off: usize,
+        x: &mut [[f64; B]],
+        tmp: &mut Vec<[f64; B]>,
+    ) {
         if forward {
             self.fwd_range::<B>(values, sns, idx, off, x, tmp)
         } else {
@@ -752,11 +768,7 @@ impl Supernodes {
             unsafe { self.range_avx2::<B>(forward, values, sns, idx, off, x, tmp) };
             return;
         }
-        if forward {
-            self.fwd_range::<B>(values, sns, idx, off, x, tmp)
-        } else {
-            self.bwd_range::<B>(values, sns, idx, off, x, tmp)
-        }
+        self.range::<B>(forward, values, sns, idx, off, x, tmp)
     }
 
     /// Solves `G G^T y = x` in place for the `B` interleaved right-hand sides `x` (one
@@ -1504,6 +1516,15 @@ mod tests {
         SymCsr::new(n, offsets, cols, vals).unwrap()
     }
 
+    /// `|(L + s I) x - b|_2`.
+    fn shifted_residual(l: &SymCsr, s: f64, x: &[f64], b: &[f64]) -> f64 {
+        let ax = l.matvec_unchecked(x);
+        (0..l.n)
+            .map(|i| (ax[i] + s * x[i] - b[i]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    }
+
     #[test]
     fn interleaved_supernodal_solve_matches_the_matrix() {
         let l = grid8(40);
@@ -1535,16 +1556,9 @@ mod tests {
                 assert_eq!(xa, xc);
             }
             for c in 0..b {
-                let xc = &x[c * n..(c + 1) * n];
-                let ax = l.matvec_unchecked(xc);
-                let res = (0..n)
-                    .map(|i| (ax[i] + s * xc[i] - rhs[c * n + i]).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                assert!(
-                    res < 1e-9 * norm2(&rhs[c * n..(c + 1) * n]),
-                    "b {b} column {c}: residual {res:e}"
-                );
+                let (xc, bc) = (&x[c * n..(c + 1) * n], &rhs[c * n..(c + 1) * n]);
+                let res = shifted_residual(&l, s, xc, bc);
+                assert!(res < 1e-9 * norm2(bc), "b {b} column {c}: residual {res:e}");
             }
         }
     }
@@ -1594,16 +1608,9 @@ mod tests {
             "split vs one-thread sweep: {diff:e} of {scale:e}"
         );
         for c in 0..4 {
-            let xc = &x1[c * n..(c + 1) * n];
-            let ax = l.matvec_unchecked(xc);
-            let res = (0..n)
-                .map(|i| (ax[i] + s * xc[i] - rhs[c * n + i]).powi(2))
-                .sum::<f64>()
-                .sqrt();
-            assert!(
-                res < 1e-9 * norm2(&rhs[c * n..(c + 1) * n]),
-                "column {c}: {res:e}"
-            );
+            let (xc, bc) = (&x1[c * n..(c + 1) * n], &rhs[c * n..(c + 1) * n]);
+            let res = shifted_residual(&l, s, xc, bc);
+            assert!(res < 1e-9 * norm2(bc), "column {c}: {res:e}");
         }
     }
 

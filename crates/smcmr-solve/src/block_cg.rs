@@ -17,6 +17,7 @@
 //! channel loop runs in SIMD lanes (AVX2 when the CPU has it, chosen at run time; the
 //! lanes do the same scalar operations, so the bits do not depend on the CPU).
 
+use crate::graph_check::InRange;
 use mesh_io::VertexGraph;
 
 /// Per channel: CG steps taken and the final relative residual `|rhs_c - A x_c| / |rhs_c|`
@@ -312,27 +313,6 @@ fn lanes<const D: usize>(v: &[f64]) -> [f64; D] {
     let mut out = [0.0; D];
     out.copy_from_slice(&v[..D]);
     out
-}
-
-/// A graph whose neighbour indices were all checked to be `< n` (once per solve), so that
-/// the matrix passes gather without bounds checks.
-struct InRange<'g> {
-    graph: &'g VertexGraph,
-    n: usize,
-}
-
-impl<'g> InRange<'g> {
-    /// # Panics
-    /// If a neighbour index is `>= graph.n_vertices()` (callers pass graphs that passed
-    /// [`crate::graph_check::check_graph`]).
-    fn new(graph: &'g VertexGraph) -> Self {
-        let n = graph.n_vertices();
-        assert!(
-            graph.neighbors.iter().all(|&j| (j as usize) < n),
-            "block CG: neighbour index out of range"
-        );
-        InRange { graph, n }
-    }
 }
 
 /// `Q = (I + L_a) P` per channel (`a` shared or per channel, as in [`pcg_block_n`]), with

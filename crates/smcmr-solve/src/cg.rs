@@ -2,6 +2,7 @@
 
 use crate::diffusivity::apply_system;
 use crate::gradient::norm;
+use crate::graph_check::InRange;
 use crate::model::Model;
 
 /// Solves `(I + L_a) x = rhs` (symmetric positive definite for `a >= 0`) by conjugate
@@ -47,7 +48,7 @@ fn pcg_chunked(
 ) -> (usize, f64) {
     use rayon::prelude::*;
     let n = m.n();
-    let checked = InRange::new(m);
+    let checked = InRange::new(m.graph);
     let inv_diag = jacobi_inv_diag(m, a);
     let mut r = vec![0.0; n];
     apply_system(m, a, x, &mut r);
@@ -160,34 +161,13 @@ fn jacobi_inv_diag(m: &Model<'_>, a: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// A model whose graph's neighbour indices were all checked to be `< n` (once per solve),
-/// so that the matrix passes gather without bounds checks.
-struct InRange<'m, 'g> {
-    m: &'m Model<'g>,
-}
-
-impl<'m, 'g> InRange<'m, 'g> {
-    /// # Panics
-    /// If a neighbour index is `>= n` (models are built on graphs that passed
-    /// [`crate::graph_check::check_graph`]).
-    fn new(m: &'m Model<'g>) -> Self {
-        let n = m.n();
-        assert!(
-            m.graph.neighbors.iter().all(|&j| (j as usize) < n),
-            "CG: neighbour index out of range"
-        );
-        InRange { m }
-    }
-}
-
 /// Rows `l0..l0 + q.len()` of `q = (I + L_a) p` as [`apply_system`], returning their
 /// `p_l q_l` summed in vertex order.
-fn apply_system_dot(g: &InRange<'_, '_>, a: &[f64], p: &[f64], q: &mut [f64], l0: usize) -> f64 {
-    let m = g.m;
-    let off = &m.graph.offsets;
-    let nb = &m.graph.neighbors;
+fn apply_system_dot(g: &InRange<'_>, a: &[f64], p: &[f64], q: &mut [f64], l0: usize) -> f64 {
+    let off = &g.graph.offsets;
+    let nb = &g.graph.neighbors;
     // the gather below skips bounds checks: every neighbour is < n (InRange)
-    assert!(p.len() == m.n() && l0 + q.len() <= m.n());
+    assert!(p.len() == g.n && l0 + q.len() <= g.n);
     let mut pq = 0.0;
     for (i, ql) in q.iter_mut().enumerate() {
         let l = l0 + i;
@@ -267,19 +247,27 @@ mod tests {
     use crate::SolveParams;
     use rand::{Rng, SeedableRng};
 
-    #[test]
-    fn fused_pcg_matches_the_textbook_loop_bit_for_bit() {
+    /// A level-4 icosphere's graph with random `f` in [-1, 1), weights in [0.1, 1) and
+    /// lagged coefficients in [0, a_max), from `seed`.
+    fn fixture(seed: u64, a_max: f64) -> (mesh_io::VertexGraph, Vec<f64>, Vec<f64>, Vec<f64>) {
         let mesh = curvature::shapes::icosphere(1.0, 4).unwrap();
         let g = mesh_io::VertexGraph::new(&mesh);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let n = mesh.n_vertices();
         let f: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
         let w: Vec<f64> = (0..g.neighbors.len())
             .map(|_| rng.gen_range(0.1..1.0))
             .collect();
         let a: Vec<f64> = (0..g.neighbors.len())
-            .map(|_| rng.gen_range(0.0..50.0))
+            .map(|_| rng.gen_range(0.0..a_max))
             .collect();
+        (g, f, w, a)
+    }
+
+    #[test]
+    fn fused_pcg_matches_the_textbook_loop_bit_for_bit() {
+        let (g, f, w, a) = fixture(7, 50.0);
+        let n = f.len();
         let m = Model::new_unchecked(&g, &w, &f, None, &SolveParams::default());
         for (steps, rtol) in [(1, 0.0), (7, 0.0), (100, 0.0), (10_000, 1e-8)] {
             let (mut x1, mut x2) = (f.clone(), f.clone());
@@ -306,17 +294,7 @@ mod tests {
     /// of the one-pass loop, and the same bits on one thread and on two.
     #[test]
     fn chunked_pcg_is_the_loop_up_to_rounding_whatever_the_thread_count() {
-        let mesh = curvature::shapes::icosphere(1.0, 4).unwrap();
-        let g = mesh_io::VertexGraph::new(&mesh);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
-        let n = mesh.n_vertices();
-        let f: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
-        let w: Vec<f64> = (0..g.neighbors.len())
-            .map(|_| rng.gen_range(0.1..1.0))
-            .collect();
-        let a: Vec<f64> = (0..g.neighbors.len())
-            .map(|_| rng.gen_range(0.0..5.0))
-            .collect();
+        let (g, f, w, a) = fixture(8, 5.0);
         let m = Model::new_unchecked(&g, &w, &f, None, &SolveParams::default());
         let run = |threads: usize, chunk: Option<usize>| {
             let mut x = f.clone();

@@ -57,6 +57,27 @@ pub fn check_graph(graph: &VertexGraph) -> Result<(), Error> {
     Ok(())
 }
 
+/// A graph whose neighbour indices were all checked to be `< n` (once per solve), so that
+/// the CG matrix passes ([`crate::cg`], [`crate::block_cg`]) gather without bounds checks.
+pub(crate) struct InRange<'g> {
+    pub graph: &'g VertexGraph,
+    pub n: usize,
+}
+
+impl<'g> InRange<'g> {
+    /// # Panics
+    /// If a neighbour index is `>= graph.n_vertices()` (callers pass graphs that passed
+    /// [`check_graph`]).
+    pub fn new(graph: &'g VertexGraph) -> Self {
+        let n = graph.n_vertices();
+        assert!(
+            graph.neighbors.iter().all(|&j| (j as usize) < n),
+            "CG: neighbour index out of range"
+        );
+        InRange { graph, n }
+    }
+}
+
 /// For every CSR entry `(l, j)` the index of its mirror entry `(j, l)`. Requires a graph
 /// that passed [`check_graph`] (entries not found map to themselves).
 pub(crate) fn mirror_index(graph: &VertexGraph) -> Vec<usize> {
