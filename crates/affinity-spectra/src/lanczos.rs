@@ -2,8 +2,9 @@
 //! thick-restart block Lanczos.
 //!
 //! Operator: `OP = (L + s I)^{-1}` applied through a sparse Cholesky factorisation
-//! `L + s I = P^T G G^T P` (faer, approximate minimum degree ordering, simplicial or
-//! supernodal as faer chooses), `s = shift * ||L||_inf`. The eigenvalues `theta` of `OP`
+//! `L + s I = P^T G G^T P` (faer, simplicial or supernodal as faer chooses; faer's
+//! approximate minimum degree ordering, from 200k rows METIS's nested dissection, which
+//! halves the factor of a large mesh Laplacian), `s = shift * ||L||_inf`. The eigenvalues `theta` of `OP`
 //! are `1 / (lambda + s)`, so the smallest `lambda` become the largest, best separated
 //! `theta` (Ericsson & Ruhe 1980).
 //!
@@ -35,9 +36,11 @@
 //! spectrum.
 
 use crate::error::Error;
+use crate::nested_dissection::nested_dissection;
 use crate::symcsr::SymCsr;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
+use faer::perm::PermRef;
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, LltRef, SymbolicCholesky,
@@ -215,6 +218,7 @@ pub fn smallest_eigenpairs_with(
             norm,
             opts,
             restart_rows,
+            n >= ND_FROM_ROWS,
             &mut out.warnings,
         )?
     };
@@ -382,8 +386,8 @@ fn shifted_lower(l: &SymCsr, s: f64) -> Result<SparseColMat<u32, f64>, Error> {
     Ok(SparseColMat::new(sym, vals))
 }
 
-/// A sparse Cholesky factorisation `L + sI = P^T G G^T P` (AMD ordering) with a reusable
-/// solve workspace for `b` right-hand sides.
+/// A sparse Cholesky factorisation `L + sI = P^T G G^T P` (AMD or a given ordering) with a
+/// reusable solve workspace for `b` right-hand sides.
 struct Factor {
     symbolic: SymbolicCholesky<u32>,
     values: Vec<f64>,
@@ -1048,10 +1052,13 @@ impl Simplicial {
 }
 
 impl Factor {
+    /// `nd`: a fill-reducing permutation `(fwd, inv)` to use instead of faer's AMD
+    /// ([`nested_dissection`]).
     fn new(
         a: &SparseColMat<u32, f64>,
         b: usize,
         threshold: SupernodalThreshold,
+        nd: Option<&(Vec<u32>, Vec<u32>)>,
         par: Par,
     ) -> Result<Self, Error> {
         let oom = |_| Error::numerical("out of memory in the Cholesky factorisation");
@@ -1061,9 +1068,14 @@ impl Factor {
             supernodal_flop_ratio_threshold: threshold,
             ..Default::default()
         };
-        let symbolic =
-            factorize_symbolic_cholesky(a.symbolic(), Side::Lower, SymmetricOrdering::Amd, params)
-                .map_err(|e| Error::numerical(format!("symbolic Cholesky: {e:?}")))?;
+        let ordering = match nd {
+            Some((fwd, inv)) => {
+                SymmetricOrdering::Custom(PermRef::new_checked(fwd, inv, a.nrows()))
+            }
+            None => SymmetricOrdering::Amd,
+        };
+        let symbolic = factorize_symbolic_cholesky(a.symbolic(), Side::Lower, ordering, params)
+            .map_err(|e| Error::numerical(format!("symbolic Cholesky: {e:?}")))?;
         let mut values = vec![0.0f64; symbolic.len_val()];
         let mut fbuf = MemBuffer::try_new(
             symbolic.factorize_numeric_llt_scratch::<f64>(par, Default::default()),
@@ -1156,13 +1168,24 @@ impl Factor {
 /// streamed the whole factor). 1.77M rows: the solves 15.3 -> 12.4 s of a 38.7 -> 36.7 s
 /// spectra command; a third of the factor stays in the sequential top supernodes.
 const PAR_FROM_ROWS: usize = 200_000;
+/// From this many rows on the factorisation uses METIS's nested-dissection ordering
+/// ([`nested_dissection`]) instead of faer's approximate minimum degree: on planar-like
+/// graphs its fill grows as `n log n`. Measured on 317 subdivided to 1.77M rows (both
+/// cores, same session): 112M factor values against AMD's 224M (0.9 against 1.8 GB);
+/// ordering 14-16 s against AMD's 3.4 s (METIS runs on one thread), but the numeric
+/// factorisation 7.4 against 18 s and the 100 solves 12.3 against 17.4 s, so the spectra
+/// command took 49.2 against 57.5 s. At 443.6k rows: 24.3M against 43.7M values. On the
+/// benchmark's meshes (n <= 28k) the two orderings are about even (mesh 1: 98k against
+/// AMD's 92k values), so they keep AMD and their bits.
+const ND_FROM_ROWS: usize = 200_000;
 /// Rows per block of the in-place thick restart (from [`PAR_FROM_ROWS`] rows).
 const RESTART_ROWS: usize = 1 << 16;
 
 /// Shift-invert thick-restart block Lanczos; returns the `nev` Ritz vectors of largest
 /// `theta` (smallest `lambda`) and the number of single-vector solves. `restart_rows`:
 /// form the restart's Ritz vectors in place, that many rows at a time (`None`: as one
-/// `n x keep` product).
+/// `n x keep` product). `nested`: order the factorisation by nested dissection
+/// ([`nested_dissection`]) instead of AMD.
 #[allow(clippy::too_many_arguments)]
 fn block_lanczos(
     l: &SymCsr,
@@ -1173,6 +1196,7 @@ fn block_lanczos(
     norm: f64,
     opts: &LanczosOptions,
     restart_rows: Option<usize>,
+    nested: bool,
     warnings: &mut Vec<String>,
 ) -> Result<(Vec<Vec<f64>>, usize), Error> {
     let n = l.n;
@@ -1188,8 +1212,22 @@ fn block_lanczos(
     // factorise L + sI, raising the shift if rounding makes it indefinite
     let mut shift = opts.shift * norm;
     let mut llt = None;
+    // the pattern of L + sI does not depend on s: one ordering for every attempt
+    let nd = if nested {
+        let a = shifted_lower(l, shift)?;
+        let sym = a.symbolic();
+        Some(nested_dissection(n, sym.col_ptr(), sym.row_idx())?)
+    } else {
+        None
+    };
     for _ in 0..3 {
-        match Factor::new(&shifted_lower(l, shift)?, b, SupernodalThreshold::AUTO, par) {
+        match Factor::new(
+            &shifted_lower(l, shift)?,
+            b,
+            SupernodalThreshold::AUTO,
+            nd.as_ref(),
+            par,
+        ) {
             Ok(f) => {
                 llt = Some(f);
                 break;
@@ -1533,7 +1571,7 @@ mod tests {
         let a = shifted_lower(&l, s).unwrap();
         for b in [1, 2, 3, 4, 5, 8, 9] {
             let mut f =
-                Factor::new(&a, b, SupernodalThreshold::FORCE_SUPERNODAL, Par::Seq).unwrap();
+                Factor::new(&a, b, SupernodalThreshold::FORCE_SUPERNODAL, None, Par::Seq).unwrap();
             assert_eq!(f.supernodes.is_some(), (2..=8).contains(&b));
             let mut rng = SplitMix(b as u64);
             let rhs: Vec<f64> = (0..n * b).map(|_| rng.next_f64()).collect();
@@ -1572,7 +1610,7 @@ mod tests {
         let n = l.n;
         let s = 1e-3;
         let a = shifted_lower(&l, s).unwrap();
-        let f = Factor::new(&a, 4, SupernodalThreshold::FORCE_SUPERNODAL, Par::Seq).unwrap();
+        let f = Factor::new(&a, 4, SupernodalThreshold::FORCE_SUPERNODAL, None, Par::Seq).unwrap();
         let mut sn = f.supernodes.unwrap();
         assert!(sn.split.is_none(), "a sequential factor is not split");
         sn.split = TreeSplit::new(&sn.begin, &sn.row_ptr, &sn.val_ptr, &sn.rows, 8);
@@ -1623,7 +1661,7 @@ mod tests {
         let a = shifted_lower(&l, 1e-3).unwrap();
         for b in [1, 2, 3, 4, 8] {
             let mut f =
-                Factor::new(&a, b, SupernodalThreshold::FORCE_SIMPLICIAL, Par::Seq).unwrap();
+                Factor::new(&a, b, SupernodalThreshold::FORCE_SIMPLICIAL, None, Par::Seq).unwrap();
             assert!(f.supernodes.is_none());
             assert_eq!(f.simplicial.is_some(), (2..=8).contains(&b));
             let mut rng = SplitMix(30 + b as u64);
@@ -1655,7 +1693,7 @@ mod tests {
         };
         let run = |rows: Option<usize>| {
             let mut w = Vec::new();
-            block_lanczos(&l, &consts, 6, 4, 20, norm, &opts, rows, &mut w).unwrap()
+            block_lanczos(&l, &consts, 6, 4, 20, norm, &opts, rows, false, &mut w).unwrap()
         };
         let (whole, solves) = run(None);
         assert!(solves > 20, "restarts were taken ({solves} solves)");
@@ -1673,5 +1711,33 @@ mod tests {
         let mut out = Eigenpairs::default();
         finish(&l, run(Some(7)).0, norm, &mut out);
         assert!(out.warnings.is_empty(), "{:?}", out.warnings);
+    }
+
+    /// Nested-dissection ordering (the large-matrix path, forced here on a small grid)
+    /// gives the same eigenpairs as AMD: eigenvalues to rounding, residual checks passed.
+    #[test]
+    fn nested_dissection_ordering_gives_the_same_pairs() {
+        let l = grid8(40);
+        let consts = Constants::new(&l);
+        let norm = l.norm_inf();
+        let opts = LanczosOptions::default();
+        let run = |nested: bool| {
+            let mut w = Vec::new();
+            let (vecs, _) =
+                block_lanczos(&l, &consts, 8, 4, 32, norm, &opts, None, nested, &mut w).unwrap();
+            let mut out = Eigenpairs::default();
+            finish(&l, vecs, norm, &mut out);
+            assert!(
+                w.is_empty() && out.warnings.is_empty(),
+                "{w:?} {:?}",
+                out.warnings
+            );
+            out.values
+        };
+        let (amd, nd) = (run(false), run(true));
+        assert_eq!(amd.len(), 8);
+        for (a, b) in amd.iter().zip(&nd) {
+            assert!((a - b).abs() <= 1e-9 * a.abs(), "{a} vs {b}");
+        }
     }
 }

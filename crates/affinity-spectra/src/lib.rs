@@ -20,6 +20,7 @@ pub mod affinity;
 pub mod despike;
 pub mod error;
 pub mod lanczos;
+mod nested_dissection;
 pub mod normalize;
 pub mod patch_curvature;
 pub mod symcsr;

@@ -148,7 +148,9 @@ impl Stage {
             Stage::Affinity => 3,
             // 2: from 200k rows the Cholesky sweeps run subtrees in parallel (rounding-level
             // differences there; smaller matrices give the same bytes as version 1)
-            Stage::Spectra => 2,
+            // 3: from 200k rows a nested-dissection ordering (METIS) instead of AMD
+            // (rounding-level differences there; smaller matrices unchanged)
+            Stage::Spectra => 3,
             // 3: per-vertex fields only (v2 also cast the per-face rays; now sdf_faces)
             Stage::Sdf => 3,
             Stage::SdfFaces => 1,
