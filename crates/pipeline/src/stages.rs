@@ -156,7 +156,8 @@ impl Stage {
             Stage::SdfFaces => 1,
             // 2: from 200k vertices the single-channel CG sums over fixed vertex chunks in
             // parallel (rounding-level differences there; smaller meshes unchanged)
-            Stage::Solve => 2,
+            // 3: from 200k vertices on a breadth-first renumbering of the graph (same)
+            Stage::Solve => 3,
             Stage::Cluster => 1,
             Stage::Labels => 3,
         }

@@ -29,6 +29,7 @@
 //! Jacobi-PCG inner solves (default; early-stopped after 3 outer iterations), and exact
 //! lagged diffusivity with sparse Cholesky inner solves.
 
+mod bfs_order;
 mod block_cg;
 mod cg;
 mod diffusivity;

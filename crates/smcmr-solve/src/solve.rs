@@ -1,5 +1,6 @@
 //! Step 1 of SMCMR (Algorithm 1): the partition function of every channel.
 
+use crate::bfs_order::{bfs_order, permute_graph, unpermute_entries, unpermute_vertices};
 use crate::graph_check::check_graph;
 use crate::model::{check_beta_factor, Model};
 use crate::weights::{check_field, edge_weights_unchecked};
@@ -103,6 +104,61 @@ pub fn solve(
     if let Some(c) = beta_factor {
         check_beta_factor(n, c)?;
     }
+    if n < REORDER_FROM_VERTICES {
+        return solve_valid(graph, f, params, beta_factor);
+    }
+    // a large mesh: solve on the breadth-first renumbering, then number back
+    solve_renumbered(graph, f, params, beta_factor, &bfs_order(graph))
+}
+
+/// [`solve_valid`] on `graph` renumbered by `order` (`order[i]`: old index of new vertex
+/// `i`), the results numbered back.
+fn solve_renumbered(
+    graph: &VertexGraph,
+    f: &[Vec<f64>],
+    params: &SolveParams,
+    beta_factor: Option<&[f64]>,
+    order: &[u32],
+) -> Result<Solution, Error> {
+    let (pg, pos) = permute_graph(graph, order);
+    let pick = |v: &[f64]| -> Vec<f64> { order.iter().map(|&o| v[o as usize]).collect() };
+    let pf: Vec<Vec<f64>> = f.iter().map(|c| pick(c)).collect();
+    let pc = beta_factor.map(pick);
+    let sol = solve_valid(&pg, &pf, params, pc.as_deref())?;
+    drop((pf, pc));
+    Ok(Solution {
+        u: sol
+            .u
+            .iter()
+            .map(|uc| unpermute_vertices(order, uc))
+            .collect(),
+        log: sol.log,
+        weights: unpermute_entries(graph, order, &pos, &sol.weights),
+    })
+}
+
+/// From this many vertices on, [`solve`] works on the breadth-first renumbering of the
+/// graph ([`bfs_order`]) and numbers the results back: the kernels' neighbour gathers
+/// then stay in cache however the mesh was numbered. Every per-vertex and per-entry
+/// quantity is the same function of the renumbered input; only sums over all vertices
+/// (dot products, norms, the weights' mean) run in another order, so results differ from
+/// the unpermuted solve at rounding level (which the early-stopped IRLS does not damp:
+/// forced on every benchmark mesh, the renumbering changed the labels of 66 of 304
+/// meshes in the spectral mode, the scores by at most 0.0004: spectral 0.1971 / 0.1910 ->
+/// 0.1972 / 0.1912, default 0.1293 / 0.1227 -> 0.1297 / 0.1229, SDF unchanged). Measured
+/// on mesh 317 subdivided to 1.77M vertices (its subdivision order, both cores, same
+/// session): the spectral-mode solve stage 30.0 -> 23.0 s, the solve command 44.1 ->
+/// 30.6 s.
+const REORDER_FROM_VERTICES: usize = 200_000;
+
+/// [`solve`] on validated input, in the graph's own numbering.
+fn solve_valid(
+    graph: &VertexGraph,
+    f: &[Vec<f64>],
+    params: &SolveParams,
+    beta_factor: Option<&[f64]>,
+) -> Result<Solution, Error> {
+    let n = graph.n_vertices();
     let w = edge_weights_unchecked(graph, f, params.sigma);
     if params.coupling == Coupling::Joint && !f.is_empty() {
         let (u, log) = joint_solve::run(graph, &w, f, beta_factor, params)?;
@@ -203,4 +259,50 @@ pub(crate) fn rel_change(u: &[f64], prev: &[f64]) -> f64 {
         p += b * b;
     }
     (d / p.max(f64::MIN_POSITIVE)).sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The large-mesh path (solve on a renumbering, number back) is the same solve: the
+    /// same weights and iterations, and `u` equal to rounding, for the separate and the
+    /// coupled mode, with per-vertex factors.
+    #[test]
+    fn renumbered_solve_is_the_same_solve() {
+        let mesh = curvature::shapes::icosphere(1.0, 3).unwrap();
+        let g = VertexGraph::new(&mesh);
+        let n = g.n_vertices();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let f: Vec<Vec<f64>> = (0..5)
+            .map(|_| (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect())
+            .collect();
+        let factor: Vec<f64> = (0..n).map(|_| rng.gen_range(0.5..2.0)).collect();
+        let scramble: Vec<u32> = (0..n as u32).map(|i| (i * 101) % n as u32).collect();
+        for coupling in [Coupling::Separate, Coupling::Joint] {
+            let params = SolveParams {
+                coupling,
+                ..Default::default()
+            };
+            let a = solve_valid(&g, &f, &params, Some(&factor)).unwrap();
+            for order in [scramble.clone(), bfs_order(&g)] {
+                let b = solve_renumbered(&g, &f, &params, Some(&factor), &order).unwrap();
+                for (x, y) in a.weights.iter().zip(&b.weights) {
+                    assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-300), "{x} vs {y}");
+                }
+                for (la, lb) in a.log.iter().zip(&b.log) {
+                    assert_eq!(la.iterations, lb.iterations);
+                }
+                for (ua, ub) in a.u.iter().zip(&b.u) {
+                    let scale = ua.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    let d = ua
+                        .iter()
+                        .zip(ub)
+                        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+                    assert!(d <= 1e-8 * scale, "{coupling:?}: max difference {d:e}");
+                }
+            }
+        }
+    }
 }
