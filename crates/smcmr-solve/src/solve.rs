@@ -124,17 +124,15 @@ fn solve_renumbered(
     let pick = |v: &[f64]| -> Vec<f64> { order.iter().map(|&o| v[o as usize]).collect() };
     let pf: Vec<Vec<f64>> = f.iter().map(|c| pick(c)).collect();
     let pc = beta_factor.map(pick);
-    let sol = solve_valid(&pg, &pf, params, pc.as_deref())?;
-    drop((pf, pc));
-    Ok(Solution {
-        u: sol
-            .u
-            .iter()
-            .map(|uc| unpermute_vertices(order, uc))
-            .collect(),
-        log: sol.log,
-        weights: unpermute_entries(graph, order, &pos, &sol.weights),
-    })
+    let Solution { u, log, weights } = solve_valid(&pg, &pf, params, pc.as_deref())?;
+    drop((pg, pf, pc));
+    // one renumbered channel at a time, dropped once numbered back
+    let u = u
+        .into_iter()
+        .map(|uc| unpermute_vertices(order, &uc))
+        .collect();
+    let weights = unpermute_entries(graph, order, &pos, &weights);
+    Ok(Solution { u, log, weights })
 }
 
 /// From this many vertices on, [`solve`] works on the breadth-first renumbering of the
