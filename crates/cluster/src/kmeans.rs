@@ -92,7 +92,8 @@ const ABS_MARGIN: f64 = 1e-150;
 /// `ChaCha8Rng::seed_from_u64(seed)` on stream `r`, so the result is the same bit for bit
 /// for the same input and seed, whatever the number of threads (restarts run in parallel).
 /// A cluster that empties during the iterations is re-seeded at the point farthest from
-/// its centroid (the last such point on ties).
+/// its centroid (the last such point on ties). From [`SAMPLE_FROM`] points on the restarts
+/// run on a strided subsample and Lloyd's iterations then once on all points (see there).
 ///
 /// Output: labels (length n, values `0..k`, renumbered by first occurrence: vertex 0 has
 /// label 0, the next new label is 1, ...), centroids (`k` rows of length d, in label
@@ -112,6 +113,28 @@ pub fn kmeans(
     restarts: usize,
     seed: u64,
 ) -> Result<Clustering, Error> {
+    kmeans_sampled(channels, k, restarts, seed, SAMPLE_FROM)
+}
+
+/// From this many points on, [`kmeans`] runs its seeded restarts on an evenly strided
+/// subsample of about [`SAMPLE_POINTS`] points and then Lloyd's iterations once on all
+/// points from the best restart's centroids: the result is still a Lloyd fixed point of
+/// the whole set (every label its nearest centroid, every centroid its points' mean), but
+/// not the one the full restarts would pick. Lloyd needs more iterations as n grows
+/// (measured on mesh 317 subdivided, 8 channels, K = 6: about 20 at 111k, 48 at 444k,
+/// 95 at 1.77M points), so ten full restarts grew as n^1.5.
+pub const SAMPLE_FROM: usize = 200_000;
+/// Target size of the subsample of [`SAMPLE_FROM`].
+pub const SAMPLE_POINTS: usize = 100_000;
+
+/// [`kmeans`] with the subsampling threshold `sample_from`.
+fn kmeans_sampled(
+    channels: &[Vec<f64>],
+    k: usize,
+    restarts: usize,
+    seed: u64,
+    sample_from: usize,
+) -> Result<Clustering, Error> {
     let pts = Points::from_channels(channels)?;
     if k == 0 {
         return Err(Error::Parameter("k must be at least 1".into()));
@@ -128,12 +151,38 @@ pub fn kmeans(
         }
     }
     let bounded = bounds_usable(&pts);
+    if pts.n >= sample_from {
+        let stride = pts.n.div_ceil(SAMPLE_POINTS).max(2);
+        let sub = Points {
+            n: pts.n.div_ceil(stride),
+            d: pts.d,
+            data: pts
+                .data
+                .chunks_exact(pts.d)
+                .step_by(stride)
+                .flatten()
+                .copied()
+                .collect(),
+        };
+        // the subsample may hold fewer than k distinct points: then all points are used
+        if sub.has_distinct(k) || k <= sub.distinct_count() {
+            let start = best_restart(&sub, k, restarts, seed, bounded);
+            let run = by_dim!(pts.d, iterate::<D>(&pts, k, start.centroids, bounded));
+            return Ok(renumber(run, pts.d));
+        }
+    }
+    let run = best_restart(&pts, k, restarts, seed, bounded);
+    Ok(renumber(run, pts.d))
+}
+
+/// The lowest-inertia run of `restarts` seeded restarts on `pts` (ties: the earliest).
+fn best_restart(pts: &Points, k: usize, restarts: usize, seed: u64, bounded: bool) -> Run {
     let mut runs: Vec<Run> = (0..restarts)
         .into_par_iter()
         .map(|r| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(r as u64);
-            by_dim!(pts.d, run::<D>(&pts, k, &mut rng, bounded))
+            by_dim!(pts.d, run::<D>(pts, k, &mut rng, bounded))
         })
         .collect();
     let mut best = 0;
@@ -142,8 +191,7 @@ pub fn kmeans(
             best = r;
         }
     }
-    let run = runs.swap_remove(best);
-    Ok(renumber(run, pts.d))
+    runs.swap_remove(best)
 }
 
 /// Whether the bounds may be used: every coordinate at most [`BOUNDED_SCALE`] in
@@ -801,6 +849,49 @@ mod tests {
             assert!(classes <= count && classes >= 1);
             if !ch.iter().flatten().any(|x| *x == 0.0) {
                 assert_eq!(classes, count);
+            }
+        }
+    }
+
+    /// The subsampled path (restarts on every s-th point, one Lloyd on all) ends at a
+    /// Lloyd fixed point of the whole set: every label the nearest centroid (strictly or
+    /// the lowest index on ties), every centroid the mean of its points; on separated
+    /// blobs it is the full restarts' clustering.
+    #[test]
+    fn subsampled_restarts_end_at_a_lloyd_fixed_point_of_all_points() {
+        let (ch, _) = blobs(5, 2000, 9);
+        let full = kmeans_sampled(&ch, 5, 4, 1, usize::MAX).unwrap();
+        let sampled = kmeans_sampled(&ch, 5, 4, 1, 1000).unwrap();
+        assert_eq!(full.labels, sampled.labels);
+        assert!((full.inertia - sampled.inertia).abs() <= 1e-9 * full.inertia);
+        // overlapping data (uniform noise, 6 clusters): the fixed-point property
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let ch: Vec<Vec<f64>> = (0..2)
+            .map(|_| (0..30_000).map(|_| rng.gen_range(0.0..1.0)).collect())
+            .collect();
+        let c = kmeans_sampled(&ch, 6, 3, 2, 1000).unwrap();
+        let n = ch[0].len();
+        let mut sums = vec![[0.0f64; 2]; 6];
+        let mut counts = vec![0usize; 6];
+        for i in 0..n {
+            let l = c.labels[i] as usize;
+            let x = [ch[0][i], ch[1][i]];
+            let d2 =
+                |j: usize| (x[0] - c.centroids[j][0]).powi(2) + (x[1] - c.centroids[j][1]).powi(2);
+            let nearest = (0..6).min_by(|&a, &b| d2(a).total_cmp(&d2(b))).unwrap();
+            assert!(
+                d2(l) <= d2(nearest),
+                "point {i}: label {l}, nearest {nearest}"
+            );
+            counts[l] += 1;
+            sums[l][0] += x[0];
+            sums[l][1] += x[1];
+        }
+        for j in 0..6 {
+            assert!(counts[j] > 0);
+            for a in 0..2 {
+                let mean = sums[j][a] / counts[j] as f64;
+                assert!((mean - c.centroids[j][a]).abs() <= 1e-12, "centroid {j}");
             }
         }
     }

@@ -158,7 +158,9 @@ impl Stage {
             // parallel (rounding-level differences there; smaller meshes unchanged)
             // 3: from 200k vertices on a breadth-first renumbering of the graph (same)
             Stage::Solve => 3,
-            Stage::Cluster => 1,
+            // 2: from 200k vertices k-means restarts on a subsample, then one full Lloyd
+            // (a different local optimum there; smaller meshes unchanged)
+            Stage::Cluster => 2,
             Stage::Labels => 3,
         }
     }
