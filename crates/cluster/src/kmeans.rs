@@ -870,27 +870,24 @@ mod tests {
             .map(|_| (0..30_000).map(|_| rng.gen_range(0.0..1.0)).collect())
             .collect();
         let c = kmeans_sampled(&ch, 6, 3, 2, 1000).unwrap();
-        let n = ch[0].len();
-        let mut sums = vec![[0.0f64; 2]; 6];
-        let mut counts = vec![0usize; 6];
-        for i in 0..n {
+        let mut sums = [[0.0f64; 2]; 6];
+        let mut counts = [0usize; 6];
+        for (i, (&x0, &x1)) in ch[0].iter().zip(&ch[1]).enumerate() {
             let l = c.labels[i] as usize;
-            let x = [ch[0][i], ch[1][i]];
-            let d2 =
-                |j: usize| (x[0] - c.centroids[j][0]).powi(2) + (x[1] - c.centroids[j][1]).powi(2);
+            let d2 = |j: usize| (x0 - c.centroids[j][0]).powi(2) + (x1 - c.centroids[j][1]).powi(2);
             let nearest = (0..6).min_by(|&a, &b| d2(a).total_cmp(&d2(b))).unwrap();
             assert!(
                 d2(l) <= d2(nearest),
                 "point {i}: label {l}, nearest {nearest}"
             );
             counts[l] += 1;
-            sums[l][0] += x[0];
-            sums[l][1] += x[1];
+            sums[l][0] += x0;
+            sums[l][1] += x1;
         }
-        for j in 0..6 {
-            assert!(counts[j] > 0);
-            for a in 0..2 {
-                let mean = sums[j][a] / counts[j] as f64;
+        for (j, (s, &cnt)) in sums.iter().zip(&counts).enumerate() {
+            assert!(cnt > 0);
+            for (a, &sa) in s.iter().enumerate() {
+                let mean = sa / cnt as f64;
                 assert!((mean - c.centroids[j][a]).abs() <= 1e-12, "centroid {j}");
             }
         }
