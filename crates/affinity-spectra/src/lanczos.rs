@@ -1171,10 +1171,12 @@ const PAR_FROM_ROWS: usize = 200_000;
 /// From this many rows on the factorisation uses METIS's nested-dissection ordering
 /// ([`nested_dissection`]) instead of faer's approximate minimum degree: on planar-like
 /// graphs its fill grows as `n log n`. Measured on 317 subdivided to 1.77M rows (both
-/// cores, same session): 112M factor values against AMD's 224M (0.9 against 1.8 GB);
-/// ordering 14-16 s against AMD's 3.4 s (METIS runs on one thread), but the numeric
-/// factorisation 7.4 against 18 s and the 100 solves 12.3 against 17.4 s, so the spectra
-/// command took 49.2 against 57.5 s. At 443.6k rows: 24.3M against 43.7M values. On the
+/// cores, same session): 112M factor values against AMD's 224M (0.9 against 1.8 GB), the
+/// spectra command's peak 2.39 against 3.22 GB; ordering 14-16 s against AMD's 3.4 s
+/// (METIS runs on one thread) but the numeric factorisation 7.4 against 18 s and the 100
+/// solves 12.3 against 17.4 s, so the time is about even: the spectra command took 49.2
+/// against 57.5 s in one pair of runs, 37.3 against 37.2 s and 44.3 against 43.1 s in
+/// two alternating pairs later. At 443.6k rows: 24.3M against 43.7M values. On the
 /// benchmark's meshes (n <= 28k) the two orderings are about even (mesh 1: 98k against
 /// AMD's 92k values), so they keep AMD and their bits.
 const ND_FROM_ROWS: usize = 200_000;
