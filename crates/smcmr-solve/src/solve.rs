@@ -83,6 +83,10 @@ pub struct Solution {
 /// variation, same scheme), one block solve per iteration ([`crate::joint_solve`]); the
 /// log then has one entry for the block.
 ///
+/// From 200k vertices on, the minimisation runs on a breadth-first renumbering of the graph
+/// (for cache locality) and the results are numbered back; they then differ from the
+/// plain run at rounding level (see `REORDER_FROM_VERTICES` in the source).
+///
 /// Shapes: `f` is `d` channels of `n = graph.n_vertices()` values; `beta_factor` has `n`
 /// values. `d = 0` returns an empty solution.
 ///
