@@ -1214,29 +1214,26 @@ fn block_lanczos(
     // factorise L + sI, raising the shift if rounding makes it indefinite
     let mut shift = opts.shift * norm;
     let mut llt = None;
-    // the pattern of L + sI does not depend on s: one ordering for every attempt
+    // the pattern of L + sI does not depend on s: one ordering for every attempt, from
+    // the first attempt's matrix
+    let mut a = shifted_lower(l, shift)?;
     let nd = if nested {
-        let a = shifted_lower(l, shift)?;
         let sym = a.symbolic();
         Some(nested_dissection(n, sym.col_ptr(), sym.row_idx())?)
     } else {
         None
     };
-    for _ in 0..3 {
-        match Factor::new(
-            &shifted_lower(l, shift)?,
-            b,
-            SupernodalThreshold::AUTO,
-            nd.as_ref(),
-            par,
-        ) {
-            Ok(f) => {
-                llt = Some(f);
-                break;
-            }
-            Err(_) => shift *= 100.0,
+    for attempt in 0..3 {
+        if attempt > 0 {
+            shift *= 100.0;
+            a = shifted_lower(l, shift)?;
+        }
+        if let Ok(f) = Factor::new(&a, b, SupernodalThreshold::AUTO, nd.as_ref(), par) {
+            llt = Some(f);
+            break;
         }
     }
+    drop(a);
     let mut llt = llt.ok_or_else(|| {
         Error::numerical("Cholesky factorisation of L + sI failed (matrix not PSD?)")
     })?;
