@@ -220,8 +220,10 @@ pub struct Params {
     pub k_penalty: f64,
     /// Spectral channels d (default 8; at most `eigs`).
     pub d: Option<usize>,
-    /// Eigenpairs computed (k of the paper), default 15.
-    pub eigs: usize,
+    /// Eigenpairs computed (k of the paper; the paper computes 15), default: d, the
+    /// channels step 1 reads ([`Params::eigs`]). Set it to share one spectra artifact
+    /// across a sweep over d (pairs beyond d are computed but unused).
+    pub eigs: Option<usize>,
     /// sigma of the affinity weights (2.2), in (0, 1], default 0.5.
     pub affinity_sigma: f64,
     /// SDF rays per cone, default 30.
@@ -294,7 +296,7 @@ impl Default for Params {
             // chosen on the tuning quarter (ids = 1 mod 4), see docs/results/README.md
             k_penalty: 0.02,
             d: None,
-            eigs: 15,
+            eigs: None,
             affinity_sigma: 0.5,
             rays: 30,
             cone: 120.0,
@@ -407,10 +409,26 @@ impl Params {
             .parts()
             .iter()
             .map(|f| match f {
-                Feature::Spectral => self.d.unwrap_or(DEFAULT_D).min(self.eigs),
+                Feature::Spectral => self.spectral_d(),
                 _ => 1,
             })
             .sum()
+    }
+
+    /// The spectral channel count in force: `d` (default [`DEFAULT_D`]), at most `eigs`
+    /// when that is given.
+    pub fn spectral_d(&self) -> usize {
+        let d = self.d.unwrap_or(DEFAULT_D);
+        self.eigs.map_or(d, |e| d.min(e))
+    }
+
+    /// The number of eigenpairs the spectra stage computes: `eigs`, else the spectral
+    /// channel count [`Params::spectral_d`]. Computing only the pairs step 1 reads (8
+    /// instead of the paper's 15 by default) took the benchmark's spectra stage from 29.7
+    /// to 23.0 s summed over the 304 meshes with the same scores within 0.0002
+    /// (docs/results/README.md).
+    pub fn eigs(&self) -> usize {
+        self.eigs.unwrap_or_else(|| self.spectral_d())
     }
 
     /// The alpha in force for each part of the feature (`{"spectral": 10, "sdf": 1}` for
@@ -469,7 +487,8 @@ impl Params {
     pub fn effective(&self, k: Option<usize>) -> Params {
         Params {
             k: k.map(KChoice::Fixed).or(self.k),
-            d: Some(self.d.unwrap_or(DEFAULT_D).min(self.eigs)),
+            d: Some(self.spectral_d()),
+            eigs: Some(self.eigs()),
             alpha: match self.feature {
                 Feature::SpectralSdf => self.alpha,
                 _ => Some(self.alpha()),
@@ -514,6 +533,7 @@ impl Params {
         match name {
             "k" => Some(format!("{DEFAULT_K}; 3 for the embedded mesh")),
             "d" => Some(format!("{DEFAULT_D} (at most --eigs)")),
+            "eigs" => Some("d, the spectral channels used".into()),
             "alpha" => Some("10 for spectral channels, 1 for the sdf channel".into()),
             "method" => per_mode(&|p| show(&p.method())),
             "cleanup" => per_mode(&|p| show(&p.cleanup())),
@@ -574,18 +594,17 @@ impl Params {
                     .into(),
             );
         }
-        if self.eigs == 0 || self.eigs > 200 {
-            return bad(format!(
-                "--eigs must be between 1 and 200, got {}",
-                self.eigs
-            ));
+        if let Some(e) = self.eigs {
+            if e == 0 || e > 200 {
+                return bad(format!("--eigs must be between 1 and 200, got {e}"));
+            }
         }
         if let Some(d) = self.d {
-            if d == 0 || d > self.eigs {
-                return bad(format!(
-                    "-d must be between 1 and --eigs ({}), got {d}",
-                    self.eigs
-                ));
+            if d == 0 || d > 200 {
+                return bad(format!("-d must be between 1 and 200, got {d}"));
+            }
+            if let Some(e) = self.eigs.filter(|&e| d > e) {
+                return bad(format!("-d must be between 1 and --eigs ({e}), got {d}"));
             }
         }
         if !(self.affinity_sigma > 0.0 && self.affinity_sigma <= 1.0) {
@@ -733,7 +752,10 @@ mod tests {
     #[test]
     fn default_text_reads_the_defaults() {
         assert_eq!(Params::default_text("p").as_deref(), Some("0.8"));
-        assert_eq!(Params::default_text("eigs").as_deref(), Some("15"));
+        assert_eq!(
+            Params::default_text("eigs").as_deref(),
+            Some("d, the spectral channels used")
+        );
         assert_eq!(Params::default_text("scheme").as_deref(), Some("irls"));
         assert_eq!(
             Params::default_text("feature").as_deref(),

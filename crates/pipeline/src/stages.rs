@@ -631,7 +631,7 @@ impl<'a> Run<'a> {
         let (art, cached) = match stage {
             Stage::Curvature => curvature(c, m)?,
             Stage::Affinity => affinity(c, m, self.art(Stage::Curvature)?, p.affinity_sigma)?,
-            Stage::Spectra => spectra(c, m, self.art(Stage::Affinity)?, p.eigs)?,
+            Stage::Spectra => spectra(c, m, self.art(Stage::Affinity)?, p.eigs())?,
             Stage::Sdf => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Vertex)?,
             Stage::SdfFaces => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Face)?,
             Stage::Solve => {

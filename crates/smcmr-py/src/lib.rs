@@ -454,7 +454,7 @@ fn py_curvature<'py>(
 
 /// Smallest non-trivial eigenpairs of the affinity Laplacian: (values, vectors, warnings).
 #[pyfunction]
-#[pyo3(signature = (v, f, k=15, affinity_sigma=0.5, cache=None))]
+#[pyo3(signature = (v, f, k=8, affinity_sigma=0.5, cache=None))]
 #[pyo3(name = "spectra")]
 fn py_spectra<'py>(
     py: Python<'py>,
@@ -471,7 +471,7 @@ fn py_spectra<'py>(
         )));
     }
     let p = Params {
-        eigs: k as usize,
+        eigs: Some(k as usize),
         affinity_sigma,
         ..Params::default()
     };

@@ -470,7 +470,7 @@ macro_rules! lay {
 impl FeatureFlags {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; feature, eigs, affinity_sigma, rays, cone, ray_backend; d);
+        lay!(p, set, self; feature, affinity_sigma, rays, cone, ray_backend; d, eigs);
     }
 }
 
@@ -498,7 +498,7 @@ impl AffinityArgs {
 impl SpectraArgs {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; affinity_sigma, eigs;);
+        lay!(p, set, self; affinity_sigma; eigs);
     }
 }
 
@@ -608,7 +608,8 @@ mod tests {
         assert!(help("p").ends_with(&format!("[default: {}]", d.p)));
         assert!(help("boundary_sigma").ends_with(&format!("[default: {}]", d.boundary_sigma)));
         assert!(help("affinity_sigma").ends_with(&format!("[default: {}]", d.affinity_sigma)));
-        assert!(help("eigs").ends_with(&format!("[default: {}]", d.eigs)));
+        assert!(help("eigs").ends_with("[default: d, the spectral channels used]"));
+        assert_eq!((d.eigs(), d.part(Feature::Spectral).eigs()), (8, 8));
         assert!(help("restarts").ends_with(&format!("[default: {}]", d.restarts)));
         assert!(help("k_max").ends_with(&format!("[default: {}]", d.k_max)));
         assert!(help("k_penalty").ends_with(&format!("[default: {}]", d.k_penalty)));
@@ -676,7 +677,7 @@ mod tests {
         let (p, mut set) = a.params.apply();
         assert_eq!(
             (p.k, p.d, p.p, p.boundary_sigma, p.affinity_sigma, p.eigs),
-            (Some(KChoice::Fixed(5)), Some(3), 0.7, 4.0, 0.3, 9)
+            (Some(KChoice::Fixed(5)), Some(3), 0.7, 4.0, 0.3, Some(9))
         );
         assert_eq!(
             (p.method, p.cleanup),

@@ -166,10 +166,11 @@ def curvature(V: Any, F: Any, cache: Optional[PathLike] = None) -> np.ndarray:
     return _smcmr.curvature(_arr(V), _arr(F), _path(cache))
 
 
-def spectra(V: Any, F: Any, k: int = 15, affinity_sigma: float = 0.5,
+def spectra(V: Any, F: Any, k: int = 8, affinity_sigma: float = 0.5,
             cache: Optional[PathLike] = None) -> Tuple[np.ndarray, np.ndarray]:
     """The ``k`` smallest non-trivial eigenpairs of the affinity Laplacian (2.1)-(2.2)
-    (the CLI's ``--eigs``); the constant eigenvector is left out.
+    (the CLI's ``--eigs``, whose default is the 8 spectral channels step 1 reads; the
+    paper computes 15); the constant eigenvector is left out.
 
     Returns
     -------

@@ -54,7 +54,7 @@ def curvature(V: _Floats, F: _Ints, cache: Optional[_Path] = None) -> npt.NDArra
 def spectra(
     V: _Floats,
     F: _Ints,
-    k: int = 15,
+    k: int = 8,
     affinity_sigma: float = 0.5,
     cache: Optional[_Path] = None,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
