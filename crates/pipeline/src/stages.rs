@@ -157,7 +157,10 @@ impl Stage {
             // 2: from 200k vertices the single-channel CG sums over fixed vertex chunks in
             // parallel (rounding-level differences there; smaller meshes unchanged)
             // 3: from 200k vertices on a breadth-first renumbering of the graph (same)
-            Stage::Solve => 3,
+            // 4: from 200k vertices the separate mode's channel groups one after the other,
+            // each CG step on every core, lagged coefficients stored in single precision
+            // (same; 1.77M vertices, 8 channels: solve peak 2.55 -> 1.49 GB)
+            Stage::Solve => 4,
             // 2: from 200k vertices k-means restarts on a subsample, then one full Lloyd
             // (a different local optimum there; smaller meshes unchanged)
             Stage::Cluster => 2,

@@ -19,6 +19,7 @@
 
 use crate::graph_check::InRange;
 use mesh_io::VertexGraph;
+use rayon::prelude::*;
 
 /// Per channel: CG steps taken and the final relative residual `|rhs_c - A x_c| / |rhs_c|`
 /// (0 for `rhs_c = 0`).
@@ -38,6 +39,29 @@ pub(crate) enum Coefs<'a> {
     Shared(&'a [f64]),
     /// One matrix per channel, edge-major: `a[e * d + c]`, length #entries x d.
     PerChannel(&'a [f64]),
+    /// As `PerChannel`, stored in single precision (half the stream of the matrix pass;
+    /// the arithmetic stays double: the system solved is the one with the rounded
+    /// coefficients, still symmetric and diagonally dominant).
+    PerChannelF32(&'a [f32]),
+}
+
+/// A stored coefficient: read as `f64`.
+pub(crate) trait Coef: Copy + Send + Sync {
+    fn get(self) -> f64;
+}
+
+impl Coef for f64 {
+    #[inline(always)]
+    fn get(self) -> f64 {
+        self
+    }
+}
+
+impl Coef for f32 {
+    #[inline(always)]
+    fn get(self) -> f64 {
+        f64::from(self)
+    }
 }
 
 /// Solves `(I + L_{a_c}) x_c = rhs_c` for the `d` channels of the vertex-major blocks
@@ -46,6 +70,13 @@ pub(crate) enum Coefs<'a> {
 /// after `max_iter` steps, or on a breakdown (`p^T A p <= 0`); the others go on. Every
 /// step decreases each channel's quadratic `1/2 x_c^T A x_c - rhs_c^T x_c`. Cost per step
 /// one pass over the entries (with `d` values per neighbour) plus O(n d).
+///
+/// `par`: run the row loops of every step on the rayon pool, in fixed chunks of
+/// [`PAR_ROWS`] rows whose partial sums are added in chunk order (deterministic whatever
+/// the thread count, but summed in another order than the sequential loop: the same
+/// iterates to rounding, not bit for bit). For one large mesh, where the separate mode
+/// then solves its channel groups one after the other instead of two at once.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn pcg_block(
     graph: &VertexGraph,
     a: Coefs<'_>,
@@ -54,21 +85,32 @@ pub(crate) fn pcg_block(
     d: usize,
     max_iter: usize,
     rtol: f64,
+    par: bool,
 ) -> BlockCgStats {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { pcg_block_avx2(graph, a, rhs, x, d, max_iter, rtol) };
+            return unsafe { pcg_block_avx2(graph, a, rhs, x, d, max_iter, rtol, par) };
         }
     }
-    pcg_block_dispatch(graph, a, rhs, x, d, max_iter, rtol)
+    pcg_block_dispatch(graph, a, rhs, x, d, max_iter, rtol, par)
 }
+
+/// Rows per chunk of the parallel loops of [`pcg_block`] (`par`): large enough that a
+/// chunk's work (about 0.1-0.5 ms) dwarfs the pool's hand-off, small enough to balance
+/// two threads.
+pub(crate) const PAR_ROWS: usize = 16_384;
+
+/// Graphs from this many vertices run [`pcg_block`] with `par` (one large mesh; the
+/// benchmark's meshes, at most 28k vertices, keep the sequential loops and their bits).
+pub(crate) const PAR_FROM_VERTICES: usize = 200_000;
 
 /// [`pcg_block_dispatch`] compiled with AVX2 enabled (the inlined channel loops then use
 /// 4-wide vectors; AVX2 without FMA, so every operation rounds as the scalar one).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
 unsafe fn pcg_block_avx2(
     graph: &VertexGraph,
     a: Coefs<'_>,
@@ -77,11 +119,13 @@ unsafe fn pcg_block_avx2(
     d: usize,
     max_iter: usize,
     rtol: f64,
+    par: bool,
 ) -> BlockCgStats {
-    pcg_block_dispatch(graph, a, rhs, x, d, max_iter, rtol)
+    pcg_block_dispatch(graph, a, rhs, x, d, max_iter, rtol, par)
 }
 
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn pcg_block_dispatch(
     graph: &VertexGraph,
     a: Coefs<'_>,
@@ -90,16 +134,19 @@ fn pcg_block_dispatch(
     d: usize,
     max_iter: usize,
     rtol: f64,
+    par: bool,
 ) -> BlockCgStats {
     // the channel loops are short: with the count known at compile time they unroll and
     // vectorise (the per-channel arithmetic, hence every bit, is the same either way)
     macro_rules! fixed {
         ($($k:literal)*) => {
             match (d, a) {
-                $(($k, Coefs::Shared(a)) => pcg_block_n::<$k, true>(graph, a, rhs, x, d, max_iter, rtol),
-                  ($k, Coefs::PerChannel(a)) => pcg_block_n::<$k, false>(graph, a, rhs, x, d, max_iter, rtol),)*
-                (_, Coefs::Shared(a)) => pcg_block_n::<0, true>(graph, a, rhs, x, d, max_iter, rtol),
-                (_, Coefs::PerChannel(a)) => pcg_block_n::<0, false>(graph, a, rhs, x, d, max_iter, rtol),
+                $(($k, Coefs::Shared(a)) => pcg_block_n::<$k, true, f64>(graph, a, rhs, x, d, max_iter, rtol, par),
+                  ($k, Coefs::PerChannel(a)) => pcg_block_n::<$k, false, f64>(graph, a, rhs, x, d, max_iter, rtol, par),)*
+                (_, Coefs::Shared(a)) => pcg_block_n::<0, true, f64>(graph, a, rhs, x, d, max_iter, rtol, par),
+                (_, Coefs::PerChannel(a)) => pcg_block_n::<0, false, f64>(graph, a, rhs, x, d, max_iter, rtol, par),
+                $(($k, Coefs::PerChannelF32(a)) => pcg_block_n::<$k, false, f32>(graph, a, rhs, x, d, max_iter, rtol, par),)*
+                (_, Coefs::PerChannelF32(a)) => pcg_block_n::<0, false, f32>(graph, a, rhs, x, d, max_iter, rtol, par),
             }
         };
     }
@@ -109,16 +156,20 @@ fn pcg_block_dispatch(
 /// [`pcg_block`] with `D` channels fixed at compile time (`D = 0`: any `d`) and the
 /// coefficients shared (`SHARED`, `a[e]`) or per channel (`a[e * d + c]`).
 #[inline(always)]
-fn pcg_block_n<const D: usize, const SHARED: bool>(
+#[allow(clippy::too_many_arguments)]
+fn pcg_block_n<const D: usize, const SHARED: bool, T: Coef>(
     graph: &VertexGraph,
-    a: &[f64],
+    a: &[T],
     rhs: &[f64],
     x: &mut [f64],
     d: usize,
     max_iter: usize,
     rtol: f64,
+    par: bool,
 ) -> BlockCgStats {
     let d = if D > 0 { D } else { d };
+    // the chunked loops need the channel count at compile time
+    let par = par && D > 0;
     let n = graph.n_vertices();
     if d == 0 {
         let none = Vec::new();
@@ -135,7 +186,7 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
     let mut sums = vec![0.0; if SHARED { 0 } else { d }];
     for (l, il) in inv_diag.chunks_exact_mut(d).enumerate() {
         if SHARED {
-            let v = 1.0 / (1.0 + a[off[l]..off[l + 1]].iter().sum::<f64>());
+            let v = 1.0 / (1.0 + a[off[l]..off[l + 1]].iter().map(|v| v.get()).sum::<f64>());
             il.fill(v);
         } else {
             // per channel, the same left-to-right sum as the single-channel loop
@@ -143,7 +194,7 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
             s.fill(0.0);
             for e in off[l]..off[l + 1] {
                 for (sc, &ac) in s.iter_mut().zip(&a[e * d..(e + 1) * d]) {
-                    *sc += ac;
+                    *sc += ac.get();
                 }
             }
             for (v, &sc) in il.iter_mut().zip(s.iter()) {
@@ -154,7 +205,7 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
     let mut r = vec![0.0; n * d];
     let mut scratch = vec![0.0; d];
     let checked = InRange::new(graph);
-    apply_block_dot::<D, SHARED>(&checked, a, x, d, &mut r, &mut scratch);
+    apply_block_dot::<D, SHARED, T>(&checked, a, x, d, &mut r, &mut scratch);
     for (rl, &bl) in r.iter_mut().zip(rhs) {
         *rl = bl - *rl;
     }
@@ -193,7 +244,11 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
         if !active.iter().any(|&x| x) {
             break;
         }
-        apply_block_dot::<D, SHARED>(&checked, a, &p, d, &mut q, &mut pq);
+        if par {
+            apply_block_dot_par::<D, SHARED, T>(&checked, a, &p, &mut q, &mut pq);
+        } else {
+            apply_block_dot::<D, SHARED, T>(&checked, a, &p, d, &mut q, &mut pq);
+        }
         for c in 0..d {
             if active[c] && (pq[c].is_nan() || pq[c] <= 0.0) {
                 active[c] = false;
@@ -202,7 +257,19 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
         }
         rz_new.fill(0.0);
         rr.fill(0.0);
-        if D > 0 && active.iter().all(|&x| x) {
+        if par && active.iter().all(|&x| x) {
+            update_par::<D>(
+                &mut x[..],
+                &mut r,
+                &mut z,
+                &p,
+                &q,
+                &inv_diag,
+                &step,
+                &mut rz_new,
+                &mut rr,
+            );
+        } else if D > 0 && active.iter().all(|&x| x) {
             update::<D>(
                 &mut x[..],
                 &mut r,
@@ -241,10 +308,20 @@ fn pcg_block_n<const D: usize, const SHARED: bool>(
         }
         // inactive channels' p is never used again (their x, r, z are left alone), so the
         // update runs over every channel without a branch
-        for (pl, zl) in p.chunks_exact_mut(d).zip(z.chunks_exact(d)) {
-            for c in 0..d {
-                pl[c] = zl[c] + beta[c] * pl[c];
+        let p_update = |p: &mut [f64], z: &[f64]| {
+            for (pl, zl) in p.chunks_exact_mut(d).zip(z.chunks_exact(d)) {
+                for c in 0..d {
+                    pl[c] = zl[c] + beta[c] * pl[c];
+                }
             }
+        };
+        if par {
+            // element-wise: the same bits as the sequential loop
+            p.par_chunks_mut(PAR_ROWS * d)
+                .zip(z.par_chunks(PAR_ROWS * d))
+                .for_each(|(pc, zc)| p_update(pc, zc));
+        } else {
+            p_update(&mut p, &z);
         }
         for c in 0..d {
             if active[c] {
@@ -307,6 +384,186 @@ fn update<const D: usize>(
     rr.copy_from_slice(&r2);
 }
 
+/// [`update`] on chunks of [`PAR_ROWS`] rows in parallel; the chunks' sums are added in
+/// chunk order.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn update_par<const D: usize>(
+    x: &mut [f64],
+    r: &mut [f64],
+    z: &mut [f64],
+    p: &[f64],
+    q: &[f64],
+    inv_diag: &[f64],
+    step: &[f64],
+    rz_new: &mut [f64],
+    rr: &mut [f64],
+) {
+    let len = PAR_ROWS * D;
+    let sums: Vec<([f64; D], [f64; D])> = x
+        .par_chunks_mut(len)
+        .zip(r.par_chunks_mut(len))
+        .zip(z.par_chunks_mut(len))
+        .zip(p.par_chunks(len).zip(q.par_chunks(len)))
+        .zip(inv_diag.par_chunks(len))
+        .map(|((((xc, rc), zc), (pc, qc)), dc)| {
+            let (mut a, mut b) = ([0.0; D], [0.0; D]);
+            update_rows::<D>(xc, rc, zc, pc, qc, dc, step, &mut a, &mut b);
+            (a, b)
+        })
+        .collect();
+    rz_new.fill(0.0);
+    rr.fill(0.0);
+    for (a, b) in &sums {
+        for c in 0..D {
+            rz_new[c] += a[c];
+            rr[c] += b[c];
+        }
+    }
+}
+
+/// [`update`] on one chunk, compiled with AVX2 when the CPU has it (a closure on a pool
+/// thread does not inherit the caller's target features).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn update_rows<const D: usize>(
+    x: &mut [f64],
+    r: &mut [f64],
+    z: &mut [f64],
+    p: &[f64],
+    q: &[f64],
+    inv_diag: &[f64],
+    step: &[f64],
+    rz_new: &mut [f64],
+    rr: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn avx2<const D: usize>(
+            x: &mut [f64],
+            r: &mut [f64],
+            z: &mut [f64],
+            p: &[f64],
+            q: &[f64],
+            inv_diag: &[f64],
+            step: &[f64],
+            rz_new: &mut [f64],
+            rr: &mut [f64],
+        ) {
+            update::<D>(x, r, z, p, q, inv_diag, step, rz_new, rr)
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { avx2::<D>(x, r, z, p, q, inv_diag, step, rz_new, rr) };
+        }
+    }
+    update::<D>(x, r, z, p, q, inv_diag, step, rz_new, rr)
+}
+
+/// [`apply_block_dot`] (`D > 0`) on chunks of [`PAR_ROWS`] rows in parallel; the chunks'
+/// `p . q` are added in chunk order.
+#[inline(always)]
+fn apply_block_dot_par<const D: usize, const SHARED: bool, T: Coef>(
+    graph: &InRange<'_>,
+    a: &[T],
+    p: &[f64],
+    q: &mut [f64],
+    pq: &mut [f64],
+) {
+    assert!(D > 0 && p.len() == q.len() && p.len() == graph.n * D);
+    let dots: Vec<[f64; D]> = q
+        .par_chunks_mut(PAR_ROWS * D)
+        .enumerate()
+        .map(|(ci, qc)| apply_rows_dispatch::<D, SHARED, T>(graph, a, p, qc, ci * PAR_ROWS))
+        .collect();
+    pq.fill(0.0);
+    for dot in &dots {
+        for c in 0..D {
+            pq[c] += dot[c];
+        }
+    }
+}
+
+/// [`apply_rows`] compiled with AVX2 when the CPU has it.
+#[inline(always)]
+fn apply_rows_dispatch<const D: usize, const SHARED: bool, T: Coef>(
+    graph: &InRange<'_>,
+    a: &[T],
+    p: &[f64],
+    q: &mut [f64],
+    r0: usize,
+) -> [f64; D] {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        unsafe fn avx2<const D: usize, const SHARED: bool, T: Coef>(
+            graph: &InRange<'_>,
+            a: &[T],
+            p: &[f64],
+            q: &mut [f64],
+            r0: usize,
+        ) -> [f64; D] {
+            apply_rows::<D, SHARED, T>(graph, a, p, q, r0)
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { avx2::<D, SHARED, T>(graph, a, p, q, r0) };
+        }
+    }
+    apply_rows::<D, SHARED, T>(graph, a, p, q, r0)
+}
+
+/// Rows `r0 .. r0 + q.len() / D` of `Q = (I + L_a) P` into `q`, and their `p . q` per
+/// channel: the loop of [`apply_block_dot`] for `D > 0`.
+#[inline(always)]
+fn apply_rows<const D: usize, const SHARED: bool, T: Coef>(
+    graph: &InRange<'_>,
+    a: &[T],
+    p: &[f64],
+    q: &mut [f64],
+    r0: usize,
+) -> [f64; D] {
+    let off = &graph.graph.offsets;
+    let nb = &graph.graph.neighbors;
+    // the gathers index p without bounds checks: every neighbour is < n (InRange), and p
+    // holds n blocks
+    assert!(p.len() == graph.n * D && r0 * D + q.len() <= p.len());
+    let mut dot = [0.0; D];
+    let width = if SHARED { 1 } else { D };
+    for (i, ql) in q.chunks_exact_mut(D).enumerate() {
+        let l = r0 + i;
+        let pl: [f64; D] = lanes(&p[l * D..]);
+        let mut s = pl;
+        let (lo, hi) = (off[l], off[l + 1]);
+        for (&j, ae) in nb[lo..hi]
+            .iter()
+            .zip(a[lo * width..hi * width].chunks_exact(width))
+        {
+            let j = j as usize;
+            // SAFETY: j < n (InRange) and p.len() == n * D (asserted above)
+            let pj: [f64; D] = std::array::from_fn(|c| unsafe { *p.get_unchecked(j * D + c) });
+            if SHARED {
+                let ae = ae[0].get();
+                for c in 0..D {
+                    s[c] += ae * (pl[c] - pj[c]);
+                }
+            } else {
+                let ae: [f64; D] = std::array::from_fn(|c| ae[c].get());
+                for c in 0..D {
+                    s[c] += ae[c] * (pl[c] - pj[c]);
+                }
+            }
+        }
+        ql.copy_from_slice(&s);
+        for c in 0..D {
+            dot[c] += pl[c] * s[c];
+        }
+    }
+    dot
+}
+
 /// The first `D` values of `v` as an array (`v.len() >= D`).
 #[inline(always)]
 fn lanes<const D: usize>(v: &[f64]) -> [f64; D] {
@@ -318,9 +575,9 @@ fn lanes<const D: usize>(v: &[f64]) -> [f64; D] {
 /// `Q = (I + L_a) P` per channel (`a` shared or per channel, as in [`pcg_block_n`]), with
 /// `pq[c] = p_c . q_c` summed in vertex order in the same pass.
 #[inline(always)]
-fn apply_block_dot<const D: usize, const SHARED: bool>(
+fn apply_block_dot<const D: usize, const SHARED: bool, T: Coef>(
     graph: &InRange<'_>,
-    a: &[f64],
+    a: &[T],
     p: &[f64],
     d: usize,
     q: &mut [f64],
@@ -348,12 +605,12 @@ fn apply_block_dot<const D: usize, const SHARED: bool>(
                 // SAFETY: j < n (InRange) and p.len() == n * D (asserted above)
                 let pj: [f64; D] = std::array::from_fn(|c| unsafe { *p.get_unchecked(j * D + c) });
                 if SHARED {
-                    let ae = ae[0];
+                    let ae = ae[0].get();
                     for c in 0..D {
                         s[c] += ae * (pl[c] - pj[c]);
                     }
                 } else {
-                    let ae: [f64; D] = lanes(ae);
+                    let ae: [f64; D] = std::array::from_fn(|c| ae[c].get());
                     for c in 0..D {
                         s[c] += ae[c] * (pl[c] - pj[c]);
                     }
@@ -375,14 +632,14 @@ fn apply_block_dot<const D: usize, const SHARED: bool>(
             let j = nb[e] as usize;
             let pj = &p[j * d..(j + 1) * d];
             if SHARED {
-                let ae = a[e];
+                let ae = a[e].get();
                 for ((qc, &pc), &pjc) in ql.iter_mut().zip(pl).zip(pj) {
                     *qc += ae * (pc - pjc);
                 }
             } else {
                 let ae = &a[e * d..(e + 1) * d];
                 for (((qc, &pc), &pjc), &ac) in ql.iter_mut().zip(pl).zip(pj).zip(ae) {
-                    *qc += ac * (pc - pjc);
+                    *qc += ac.get() * (pc - pjc);
                 }
             }
         }
@@ -439,16 +696,25 @@ mod tests {
                 .collect();
             let mut xb = to_block(&x0, n);
             let fb = to_block(&f, n);
-            let st = pcg_block(g, Coefs::Shared(&a), &fb, &mut xb, d, steps, rtol);
+            let st = pcg_block(g, Coefs::Shared(&a), &fb, &mut xb, d, steps, rtol, false);
             // the portable build of the same kernel gives the same bits as the dispatched one
             let mut xp = to_block(&x0, n);
-            let sp = pcg_block_dispatch(g, Coefs::Shared(&a), &fb, &mut xp, d, steps, rtol);
+            let sp = pcg_block_dispatch(g, Coefs::Shared(&a), &fb, &mut xp, d, steps, rtol, false);
             assert_eq!(sp, st);
             assert!(xp.iter().zip(&xb).all(|(p, q)| p.to_bits() == q.to_bits()));
             // one matrix per channel, all equal, is the shared matrix
             let ap: Vec<f64> = a.iter().flat_map(|&v| std::iter::repeat_n(v, d)).collect();
             let mut xq = to_block(&x0, n);
-            let sq = pcg_block(g, Coefs::PerChannel(&ap), &fb, &mut xq, d, steps, rtol);
+            let sq = pcg_block(
+                g,
+                Coefs::PerChannel(&ap),
+                &fb,
+                &mut xq,
+                d,
+                steps,
+                rtol,
+                false,
+            );
             assert_eq!(sq, st);
             assert!(xq.iter().zip(&xb).all(|(p, q)| p.to_bits() == q.to_bits()));
             let xs = from_block(&xb, d);
@@ -484,5 +750,93 @@ mod tests {
             }
             assert_eq!(st.steps[3], 0);
         }
+    }
+
+    /// The chunked parallel loops (`par`, several chunks of [`PAR_ROWS`] rows) give the
+    /// sequential iterates to rounding, the same on 1 and 2 threads to the bit; single
+    /// precision coefficients solve the rounded system to the asked residual, and its
+    /// solution is the double-precision one to within the rounding of the coefficients.
+    #[test]
+    fn parallel_chunks_and_single_precision_coefficients() {
+        let mesh = curvature::shapes::icosphere(1.0, 6).unwrap();
+        let g = mesh_io::VertexGraph::new(&mesh);
+        let n = mesh.n_vertices();
+        assert!(n > 2 * PAR_ROWS, "{n} vertices: fewer than three chunks");
+        let d = 4;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let f: Vec<Vec<f64>> = (0..d)
+            .map(|_| (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect())
+            .collect();
+        let mirror = crate::graph_check::mirror_index(&g);
+        let a: Vec<f64> = (0..g.neighbors.len() * d)
+            .map(|_| rng.gen_range(0.0..50.0))
+            .collect();
+        // symmetric per channel, edge-major
+        let a: Vec<f64> = (0..a.len())
+            .map(|i| 0.5 * (a[i] + a[mirror[i / d] * d + i % d]))
+            .collect();
+        let a32: Vec<f32> = a.iter().map(|&v| v as f32).collect();
+        let fb = to_block(&f, n);
+        let run = |coefs: Coefs<'_>, steps: usize, rtol: f64, par: bool, threads: usize| {
+            let mut x = vec![0.0; n * d];
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let st = pool.install(|| pcg_block(&g, coefs, &fb, &mut x, d, steps, rtol, par));
+            (x, st)
+        };
+        // 100 steps, as the IRLS caps them
+        let (xs, ss) = run(Coefs::PerChannel(&a), 100, 0.0, false, 1);
+        let (xp, sp) = run(Coefs::PerChannel(&a), 100, 0.0, true, 2);
+        let (xp1, sp1) = run(Coefs::PerChannel(&a), 100, 0.0, true, 1);
+        assert_eq!(sp, sp1);
+        assert!(xp.iter().zip(&xp1).all(|(p, q)| p.to_bits() == q.to_bits()));
+        assert_eq!(ss.steps, sp.steps);
+        let scale = xs.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = xs
+            .iter()
+            .zip(&xp)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        assert!(
+            diff > 0.0 || scale == 0.0,
+            "the chunked sums should round differently"
+        );
+        assert!(
+            diff <= 1e-10 * scale,
+            "parallel vs sequential: {diff:e} of {scale:e}"
+        );
+        // converged: the f32 system's residual, and the distance to the f64 solution
+        let (x64, _) = run(Coefs::PerChannel(&a), 10_000, 1e-12, false, 1);
+        let (x32, s32) = run(Coefs::PerChannelF32(&a32), 10_000, 1e-12, true, 2);
+        let a32w: Vec<f64> = a32.iter().map(|&v| f64::from(v)).collect();
+        for c in 0..d {
+            assert!(
+                s32.rel_residual[c] <= 1e-12,
+                "channel {c}: {:e}",
+                s32.rel_residual[c]
+            );
+            // the reported residual is the true one of the rounded system
+            let mut ax = vec![0.0; n];
+            let xc: Vec<f64> = (0..n).map(|l| x32[l * d + c]).collect();
+            let ac: Vec<f64> = (0..g.neighbors.len()).map(|e| a32w[e * d + c]).collect();
+            let m = Model::new_unchecked(&g, &ac, &f[c], None, &SolveParams::default());
+            crate::diffusivity::apply_system(&m, &ac, &xc, &mut ax);
+            let res = (0..n)
+                .map(|l| (f[c][l] - ax[l]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            let fnorm = f[c].iter().map(|v| v * v).sum::<f64>().sqrt();
+            assert!(res <= 2e-12 * fnorm, "channel {c}: residual {res:e}");
+        }
+        let scale = x64.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let diff = x64
+            .iter()
+            .zip(&x32)
+            .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+        assert!(
+            diff > 0.0 && diff <= 1e-6 * scale,
+            "f32 vs f64 coefficients: {diff:e}"
+        );
     }
 }

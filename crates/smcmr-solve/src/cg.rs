@@ -25,14 +25,13 @@ pub(crate) fn pcg(
     pcg_chunked(m, a, rhs, x, max_iter, rtol, chunk)
 }
 
-/// From this many vertices on, [`pcg`]'s passes run over fixed chunks of [`CHUNK`]
-/// vertices on rayon's threads, so that one channel of one large mesh (the SDF mode's
-/// step 1) uses every core. The chunks' partial sums are added in chunk order, so the
-/// result does not depend on the number of threads; it differs from the one-pass sums by
-/// rounding (which is why smaller meshes, the benchmark's, keep the one-pass sums).
-const PAR_FROM_VERTICES: usize = 200_000;
-/// Vertices per chunk of the parallel passes.
-const CHUNK: usize = 1 << 14;
+// From this many vertices on, `pcg`'s passes run over fixed chunks of `CHUNK`
+// vertices on rayon's threads, so that one channel of one large mesh (the SDF mode's
+// step 1) uses every core. The chunks' partial sums are added in chunk order, so the
+// result does not depend on the number of threads; it differs from the one-pass sums by
+// rounding (which is why smaller meshes, the benchmark's, keep the one-pass sums). The
+// threshold and the chunk are those of the multi-channel `block_cg`.
+use crate::block_cg::{PAR_FROM_VERTICES, PAR_ROWS as CHUNK};
 
 /// [`pcg`] with its passes over vertex chunks of `chunk` (in parallel, partial sums added
 /// in chunk order) or in one pass (`None`, the sums of the textbook loop).

@@ -3,11 +3,13 @@
 
 use crate::block_cg::{pcg_block, Coefs};
 use crate::cg::pcg;
-use crate::diffusivity::Scratch;
+use crate::diffusivity::{lagged_b_into, Scratch};
 use crate::energy::energy_of;
 use crate::model::Model;
 use crate::solve::{rel_change, ChannelLog};
+use crate::variation::local_variation_sq_into;
 use crate::{Error, SolveParams};
+use rayon::prelude::*;
 
 /// From `u^0 = f`, `outer` times: freeze `a = a(u^{k-1})` and run at most `cg_max`
 /// Jacobi-PCG steps on `(I + L_a) u = f` warm-started at `u^{k-1}`; stop early when
@@ -81,6 +83,16 @@ fn record(
 /// (the channels' vectors interleaved vertex-major, their coefficients edge-major), which
 /// lets one pass over the graph serve every channel in SIMD lanes.
 ///
+/// `par` (one large mesh, from [`crate::block_cg::PAR_FROM_VERTICES`]): the coefficients,
+/// the CG steps and the per-channel bookkeeping run on every core (the CG's sums over
+/// fixed row chunks, see [`pcg_block`]), and the coefficient block is stored in single
+/// precision: 1.77M vertices, 4 channels, 340 -> 170 MB, and the matrix pass streams
+/// 20 instead of 36 bytes per entry. The CG then solves the system with rounded
+/// coefficients (relative change <= 6e-8 per entry, still symmetric and diagonally
+/// dominant); the result is that of `par = false` to within the CG's rounding
+/// sensitivity (tested), not bit for bit. A single channel keeps [`run`] (whose CG is
+/// chunk-parallel from the same size).
+///
 /// # Errors
 /// As [`run`], for the first channel whose iterate becomes non-finite.
 pub(crate) fn run_batch(
@@ -88,6 +100,7 @@ pub(crate) fn run_batch(
     params: &SolveParams,
     outer: usize,
     cg_max: usize,
+    par: bool,
 ) -> Result<Vec<(Vec<f64>, ChannelLog)>, Error> {
     let Some(m0) = ms.first() else {
         return Ok(Vec::new());
@@ -109,57 +122,103 @@ pub(crate) fn run_batch(
         .collect();
     let mut active: Vec<usize> = (0..ms.len()).collect();
     let (mut a, mut xb, mut fb) = (Vec::new(), Vec::new(), Vec::new());
+    let mut a32: Vec<f32> = Vec::new();
     for k in 0..outer {
         if active.is_empty() {
             break;
         }
         let d = active.len();
-        a.resize(ne * d, 0.0);
+        if par {
+            a32.resize(ne * d, 0.0);
+        } else {
+            a.resize(ne * d, 0.0);
+        }
         xb.resize(n * d, 0.0);
         fb.resize(n * d, 0.0);
-        for (slot, &c) in active.iter().enumerate() {
-            s.coefficients_at(&ms[c], &u[c]);
-            for (e, &ae) in s.a.iter().enumerate() {
-                a[e * d + slot] = ae;
-            }
-            for l in 0..n {
-                xb[l * d + slot] = u[c][l];
-                fb[l * d + slot] = ms[c].f[l];
+        if par {
+            block_coefficients_par(ms, &active, &u, &mut a32, &mut xb, &mut fb);
+        } else {
+            for (slot, &c) in active.iter().enumerate() {
+                s.coefficients_at(&ms[c], &u[c]);
+                for (e, &ae) in s.a.iter().enumerate() {
+                    a[e * d + slot] = ae;
+                }
+                for l in 0..n {
+                    xb[l * d + slot] = u[c][l];
+                    fb[l * d + slot] = ms[c].f[l];
+                }
             }
         }
         let st = pcg_block(
             graph,
-            Coefs::PerChannel(&a),
+            if par {
+                Coefs::PerChannelF32(&a32)
+            } else {
+                Coefs::PerChannel(&a)
+            },
             &fb,
             &mut xb,
             d,
             cg_max,
             params.cg_tol,
+            par,
         );
         let mut still = Vec::with_capacity(d);
-        for (slot, &c) in active.iter().enumerate() {
-            prev.copy_from_slice(&u[c]);
-            for l in 0..n {
-                u[c][l] = xb[l * d + slot];
+        if par {
+            // each active channel on its own thread: unpack, relative change, energy
+            let mut work: Vec<(usize, usize, &mut Vec<f64>, &mut ChannelLog)> = u
+                .iter_mut()
+                .zip(logs.iter_mut())
+                .enumerate()
+                .filter_map(|(c, (uc, lc))| {
+                    active
+                        .iter()
+                        .position(|&x| x == c)
+                        .map(|slot| (c, slot, uc, lc))
+                })
+                .collect();
+            let rcs: Vec<Result<(usize, f64), Error>> = work
+                .par_iter_mut()
+                .map(|(c, slot, uc, lc)| {
+                    let prev = std::mem::take(&mut **uc);
+                    let next: Vec<f64> = (0..n).map(|l| xb[l * d + *slot]).collect();
+                    **uc = next;
+                    let mut g = vec![0.0; n];
+                    let (steps, cg_rel) = (st.steps[*slot], st.rel_residual[*slot]);
+                    record(&ms[*c], uc, &prev, &mut g, lc, k, steps, cg_rel).map(|rc| (*c, rc))
+                })
+                .collect();
+            for r in rcs {
+                let (c, rc) = r?;
+                if rc >= params.tol {
+                    still.push(c);
+                }
             }
-            let (steps, cg_rel) = (st.steps[slot], st.rel_residual[slot]);
-            let rc = record(
-                &ms[c],
-                &u[c],
-                &prev,
-                &mut s.g,
-                &mut logs[c],
-                k,
-                steps,
-                cg_rel,
-            )?;
-            if rc >= params.tol {
-                still.push(c);
+        } else {
+            for (slot, &c) in active.iter().enumerate() {
+                prev.copy_from_slice(&u[c]);
+                for l in 0..n {
+                    u[c][l] = xb[l * d + slot];
+                }
+                let (steps, cg_rel) = (st.steps[slot], st.rel_residual[slot]);
+                let rc = record(
+                    &ms[c],
+                    &u[c],
+                    &prev,
+                    &mut s.g,
+                    &mut logs[c],
+                    k,
+                    steps,
+                    cg_rel,
+                )?;
+                if rc >= params.tol {
+                    still.push(c);
+                }
             }
         }
         active = still;
     }
-    drop((a, xb, fb));
+    drop((a, a32, xb, fb));
     Ok(ms
         .iter()
         .zip(u)
@@ -169,6 +228,72 @@ pub(crate) fn run_batch(
             (uc, log)
         })
         .collect())
+}
+
+/// The lagged coefficients of the `active` channels into the edge-major block `a`
+/// (`a[e * d + slot]`), and their iterates and data into the vertex-major blocks `xb`
+/// and `fb`, on every core: each channel's `g` and `b` on its own thread, then the rows in
+/// chunks. The same operations per value as [`Scratch::coefficients_at`] and the
+/// sequential packing, so the same bits.
+fn block_coefficients_par(
+    ms: &[Model<'_>],
+    active: &[usize],
+    u: &[Vec<f64>],
+    a: &mut [f32],
+    xb: &mut [f64],
+    fb: &mut [f64],
+) {
+    let d = active.len();
+    let graph = ms[active[0]].graph;
+    let n = graph.n_vertices();
+    let bs: Vec<Vec<f64>> = active
+        .par_iter()
+        .map(|&c| {
+            let m = &ms[c];
+            let mut g = vec![0.0; n];
+            local_variation_sq_into(m.graph, m.w, &u[c], &mut g);
+            let mut b = vec![0.0; n];
+            lagged_b_into(m, &g, &mut b);
+            b
+        })
+        .collect();
+    let off = &graph.offsets;
+    let nb = &graph.neighbors;
+    let rows = crate::block_cg::PAR_ROWS;
+    // rows r0..r1 own the entries off[r0]..off[r1]: split `a` at those offsets
+    let mut a_chunks: Vec<(usize, &mut [f32])> = Vec::new();
+    let mut rest = a;
+    let mut r0 = 0;
+    while r0 < n {
+        let r1 = (r0 + rows).min(n);
+        let (head, tail) = rest.split_at_mut((off[r1] - off[r0]) * d);
+        a_chunks.push((r0, head));
+        rest = tail;
+        r0 = r1;
+    }
+    a_chunks
+        .into_par_iter()
+        .zip(xb.par_chunks_mut(rows * d).zip(fb.par_chunks_mut(rows * d)))
+        .for_each(|((r0, ac), (xc, fc))| {
+            let base = off[r0];
+            let r1 = (r0 + rows).min(n);
+            for l in r0..r1 {
+                for e in off[l]..off[l + 1] {
+                    let j = nb[e] as usize;
+                    for (slot, &c) in active.iter().enumerate() {
+                        let m = &ms[c];
+                        let b = &bs[slot];
+                        let v =
+                            m.w[e] * (m.alpha * (b[l] + b[j]) + m.beta * (m.c_at(l) + m.c_at(j)));
+                        ac[(e - base) * d + slot] = v as f32;
+                    }
+                }
+                for (slot, &c) in active.iter().enumerate() {
+                    xc[(l - r0) * d + slot] = u[c][l];
+                    fc[(l - r0) * d + slot] = ms[c].f[l];
+                }
+            }
+        });
 }
 
 #[cfg(test)]
@@ -210,7 +335,7 @@ mod tests {
                 .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
                 .collect();
             for (outer, cg_max) in [(1, 5), (3, 100), (6, 40)] {
-                let batch = run_batch(&ms, &params, outer, cg_max).unwrap();
+                let batch = run_batch(&ms, &params, outer, cg_max, false).unwrap();
                 if outer == 6 {
                     // the case this test is for: channels leave the batch at different times
                     let its: Vec<usize> = batch.iter().map(|(_, l)| l.iterations).collect();
@@ -225,6 +350,60 @@ mod tests {
                     );
                     assert_eq!(&log1, logb, "d {d}, channel {c}: logs differ");
                 }
+            }
+        }
+    }
+
+    /// On one large mesh's path (`par`: chunked CG on every core, single-precision
+    /// coefficients) the batched IRLS gives the sequential batch's result to within the
+    /// rounding sensitivity of the early-stopped CG, with the same iteration counts.
+    #[test]
+    fn parallel_batch_matches_the_sequential_batch() {
+        let mesh = curvature::shapes::icosphere(1.0, 6).unwrap();
+        let g = mesh_io::VertexGraph::new(&mesh);
+        let n = mesh.n_vertices();
+        assert!(n > 2 * crate::block_cg::PAR_ROWS);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let pos = mesh.vertices.clone();
+        let f: Vec<Vec<f64>> = (0..4)
+            .map(|c| {
+                (0..n)
+                    .map(|l| {
+                        let s = if pos[l][c % 3] > 0.2 * c as f64 - 0.3 {
+                            1.0
+                        } else {
+                            -1.0
+                        };
+                        s + 0.2 * rng.gen_range(-1.0..1.0)
+                    })
+                    .collect()
+            })
+            .collect();
+        let params = SolveParams::default();
+        let w = crate::weights::edge_weights_unchecked(&g, &f, params.sigma);
+        let ms: Vec<Model<'_>> = f
+            .iter()
+            .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
+            .collect();
+        let seq = run_batch(&ms, &params, 3, 100, false).unwrap();
+        let par = run_batch(&ms, &params, 3, 100, true).unwrap();
+        for (c, ((us, ls), (up, lp))) in seq.iter().zip(&par).enumerate() {
+            assert_eq!(ls.iterations, lp.iterations, "channel {c}");
+            assert_eq!(ls.inner, lp.inner, "channel {c}");
+            let range = us.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let diff = us
+                .iter()
+                .zip(up)
+                .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+            assert!(diff > 0.0, "channel {c}: the parallel path did not run");
+            // measured 1.2e-4 of the range (the early-stopped CG amplifies rounding; a wrong
+            // coefficient or slot would be O(1))
+            assert!(diff <= 1e-3 * range, "channel {c}: {diff:e} of {range:e}");
+            for (es, ep) in ls.energy.iter().zip(&lp.energy) {
+                assert!(
+                    (es - ep).abs() <= 1e-6 * es.abs(),
+                    "channel {c}: J {es} vs {ep}"
+                );
             }
         }
     }

@@ -29,7 +29,7 @@
 //! steps are the most CG steps any channel took, and the CG residual is the block's
 //! `|F - A U|_F / |F|_F`.
 
-use crate::block_cg::{pcg_block, Coefs};
+use crate::block_cg::{pcg_block, Coefs, PAR_FROM_VERTICES};
 use crate::exact::Pattern;
 use crate::joint_energy::{
     from_block, joint_coefficients_into, joint_energy_of, joint_gradient_of, to_block, JointModel,
@@ -89,6 +89,7 @@ pub(crate) fn run(
                     d,
                     cg_max,
                     params.cg_tol,
+                    n >= PAR_FROM_VERTICES,
                 );
                 let res: f64 = st.residual.iter().map(|r| r * r).sum::<f64>().sqrt();
                 log.inner_residual

@@ -1,6 +1,7 @@
 //! Step 1 of SMCMR (Algorithm 1): the partition function of every channel.
 
 use crate::bfs_order::{bfs_order, permute_graph, unpermute_entries, unpermute_vertices};
+use crate::block_cg::PAR_FROM_VERTICES;
 use crate::graph_check::check_graph;
 use crate::model::{check_beta_factor, Model};
 use crate::weights::{check_field, edge_weights_unchecked};
@@ -85,7 +86,10 @@ pub struct Solution {
 ///
 /// From 200k vertices on, the minimisation runs on a breadth-first renumbering of the graph
 /// (for cache locality) and the results are numbered back; they then differ from the
-/// plain run at rounding level (see `REORDER_FROM_VERTICES` in the source).
+/// plain run at rounding level (see `REORDER_FROM_VERTICES` in the source). From the same
+/// size the separate mode's channel groups run one after the other with every CG step on
+/// all cores and the lagged coefficients stored in single precision (about 40 % of the
+/// stage's memory for 8 channels; results within the CG's rounding sensitivity).
 ///
 /// Shapes: `f` is `d` channels of `n = graph.n_vertices()` values; `beta_factor` has `n`
 /// values. `d = 0` returns an empty solution.
@@ -221,10 +225,22 @@ fn solve_irls_batched(
         .chunks(IRLS_GROUP)
         .map(|g| g.iter().map(|&c| ms[c]).collect())
         .collect();
-    let solved: Vec<Vec<(Vec<f64>, ChannelLog)>> = groups
-        .par_iter()
-        .map(|g| irls::run_batch(g, params, outer, cg_max))
-        .collect::<Result<_, Error>>()?;
+    // one large mesh: the groups one after the other, each CG step on every core, the
+    // coefficients in single precision (1.77M vertices, 8 channels: the solve command's
+    // peak 2.55 -> 1.49 GB, its wall 24.1-24.5 -> 22.3-23.6 s, alternating runs); smaller
+    // meshes: the groups on the threads, each sequential (the benchmark's bits)
+    let par = graph.n_vertices() >= PAR_FROM_VERTICES;
+    let solved: Vec<Vec<(Vec<f64>, ChannelLog)>> = if par {
+        groups
+            .iter()
+            .map(|g| irls::run_batch(g, params, outer, cg_max, true))
+            .collect::<Result<_, Error>>()?
+    } else {
+        groups
+            .par_iter()
+            .map(|g| irls::run_batch(g, params, outer, cg_max, false))
+            .collect::<Result<_, Error>>()?
+    };
     let mut solved = solved.into_iter().flatten();
     let mut u = Vec::with_capacity(ms.len());
     let mut log = Vec::with_capacity(ms.len());
