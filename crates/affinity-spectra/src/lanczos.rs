@@ -111,13 +111,29 @@ pub struct Eigenpairs {
     pub n_solves: usize,
 }
 
-/// The `k` smallest non-trivial eigenpairs of the graph Laplacian `l` with default
-/// [`LanczosOptions`]; see [`smallest_eigenpairs_with`].
+impl LanczosOptions {
+    /// The defaults for an `n`-row matrix: [`LanczosOptions::default`], with block size 2
+    /// from 200k rows. There the nested-dissection factor is large and the smaller basis
+    /// (22 instead of 28 vectors for 8 pairs) pays: 1.77M rows, 8 pairs, the spectra
+    /// command 34.0-36.4 s with 2.12 GB at block size 4, 31.2-31.9 s with 1.94 GB at block
+    /// size 2 (alternating runs, 2026-12-21). On the benchmark's meshes block size 2 gained
+    /// nothing (spectra stage 24.4 against 23.9 s summed over the 304 meshes, within
+    /// noise), so they keep 4 and their bits.
+    pub fn for_rows(n: usize) -> Self {
+        LanczosOptions {
+            block_size: if n >= ND_FROM_ROWS { 2 } else { 4 },
+            ..LanczosOptions::default()
+        }
+    }
+}
+
+/// The `k` smallest non-trivial eigenpairs of the graph Laplacian `l` with the default
+/// options for its size ([`LanczosOptions::for_rows`]); see [`smallest_eigenpairs_with`].
 ///
 /// # Errors
 /// As [`smallest_eigenpairs_with`].
 pub fn smallest_eigenpairs(l: &SymCsr, k: usize) -> Result<Eigenpairs, Error> {
-    smallest_eigenpairs_with(l, k, &LanczosOptions::default())
+    smallest_eigenpairs_with(l, k, &LanczosOptions::for_rows(l.n))
 }
 
 /// The `k` smallest non-trivial eigenpairs of `l`, which must be a weighted graph

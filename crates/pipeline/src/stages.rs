@@ -150,7 +150,8 @@ impl Stage {
             // differences there; smaller matrices give the same bytes as version 1)
             // 3: from 200k rows a nested-dissection ordering (METIS) instead of AMD
             // (rounding-level differences there; smaller matrices unchanged)
-            Stage::Spectra => 3,
+            // 4: from 200k rows Lanczos block size 2 instead of 4 (same)
+            Stage::Spectra => 4,
             // 3: per-vertex fields only (v2 also cast the per-face rays; now sdf_faces)
             Stage::Sdf => 3,
             Stage::SdfFaces => 1,
