@@ -105,13 +105,26 @@ impl Potts<'_> {
     /// The best expansion of `labels` on label `a` (labels taking `a` or keeping theirs),
     /// among the nodes with `free[i]` (all others keep their labels; `None`: every node).
     fn expand(&self, labels: &[u32], a: u32, free: Option<&[bool]>) -> Vec<u32> {
-        let (n, k) = (self.n(), self.k);
+        let k = self.k;
         let is_free = |i: usize| free.is_none_or(|f| f[i]);
-        let mut g = FlowGraph::new(n);
+        // the network has one node per variable node (free, not already `a`), numbered in
+        // node order: the others are fixed, and in a network over all nodes they would be
+        // isolated (no arc, no terminal), so leaving them out gives the same max-flow run,
+        // step for step, on arrays the size of the band instead of the mesh
+        let mut idx = vec![u32::MAX; labels.len()];
+        let mut m = 0u32;
         for (i, &l) in labels.iter().enumerate() {
             if l != a && is_free(i) {
+                idx[i] = m;
+                m += 1;
+            }
+        }
+        let var = |i: usize| idx[i] != u32::MAX;
+        let mut g = FlowGraph::new(m as usize);
+        for (i, &l) in labels.iter().enumerate() {
+            if var(i) {
                 g.add_terminal(
-                    i,
+                    idx[i] as usize,
                     self.data[i * k + a as usize],
                     self.data[i * k + l as usize],
                 );
@@ -123,24 +136,30 @@ impl Potts<'_> {
             if w <= 0.0 || i == j {
                 continue;
             }
+            let (vi, vj) = (idx[i] as usize, idx[j] as usize);
             // a node is variable when free and not already `a`; a fixed node keeps its label
-            match (li != a && is_free(i), lj != a && is_free(j)) {
+            match (var(i), var(j)) {
                 (false, false) => {}
-                (true, false) => fixed_neighbour(&mut g, i, li, lj, a, w),
-                (false, true) => fixed_neighbour(&mut g, j, lj, li, a, w),
-                (true, true) if li == lj => g.add_edge(i, j, w, w),
+                (true, false) => fixed_neighbour(&mut g, vi, li, lj, a, w),
+                (false, true) => fixed_neighbour(&mut g, vj, lj, li, a, w),
+                (true, true) if li == lj => g.add_edge(vi, vj, w, w),
                 (true, true) => {
-                    g.add_terminal(j, 0.0, w);
-                    g.add_edge(i, j, w, 0.0);
+                    g.add_terminal(vj, 0.0, w);
+                    g.add_edge(vi, vj, w, 0.0);
                 }
             }
         }
         let (_, source_side) = g.min_cut();
         labels
             .iter()
-            .zip(source_side)
-            .enumerate()
-            .map(|(i, (&l, keep))| if keep || !is_free(i) { l } else { a })
+            .zip(&idx)
+            .map(|(&l, &v)| {
+                if v == u32::MAX || source_side[v as usize] {
+                    l
+                } else {
+                    a
+                }
+            })
             .collect()
     }
 
