@@ -739,6 +739,44 @@ pub(crate) fn show<T: Serialize>(v: &T) -> String {
 mod tests {
     use super::*;
 
+    /// The spectra stage computes the channels step 1 reads unless `eigs` is given, and an
+    /// explicit `eigs` caps the default d; records carry both resolved.
+    #[test]
+    fn eigs_follows_d_unless_given() {
+        let with = |d: Option<usize>, eigs: Option<usize>| Params {
+            feature: Feature::Spectral,
+            d,
+            eigs,
+            ..Params::default()
+        };
+        let p = with(None, None);
+        assert_eq!((p.d(), p.eigs()), (DEFAULT_D, DEFAULT_D));
+        assert_eq!(with(Some(12), None).eigs(), 12);
+        assert_eq!(
+            (with(None, Some(6)).d(), with(None, Some(6)).eigs()),
+            (6, 6)
+        );
+        assert_eq!(
+            (with(Some(4), Some(15)).d(), with(Some(4), Some(15)).eigs()),
+            (4, 15)
+        );
+        let e = with(Some(8), Some(6)).validate().unwrap_err().to_string();
+        assert!(
+            e.contains("-d must be between 1 and --eigs (6), got 8"),
+            "{e}"
+        );
+        let e = with(None, Some(0)).validate().unwrap_err().to_string();
+        assert!(e.contains("--eigs must be between 1 and 200, got 0"), "{e}");
+        let r = with(Some(5), None).effective(None);
+        assert_eq!((r.d, r.eigs), (Some(5), Some(5)));
+        // spectral+sdf: the spectral part's channels
+        let both = Params {
+            d: Some(3),
+            ..Params::default()
+        };
+        assert_eq!((both.d(), both.eigs()), (4, 3));
+    }
+
     #[test]
     fn every_name_is_a_field_and_every_field_a_name() {
         let v = serde_json::to_value(Params::default()).unwrap();
