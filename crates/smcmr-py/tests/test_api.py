@@ -64,7 +64,12 @@ def test_spectral_segmentation_is_its_stages(bench):
     assert values.shape == (15,) and vectors.shape == (n, 15)
     assert np.all(np.diff(values) >= 0) and values[0] > 0
     assert np.allclose(np.abs(vectors).max(axis=0), 1.0)
-    assert np.array_equal(vectors[:, :8], seg.f)
+    # the segmentation computes the d = 8 pairs it reads (--eigs follows d): the default
+    # spectra call is its stage, bit for bit; the first 8 of 15 agree to the solver's tol
+    v8, f8 = smcmr.spectra(V, F)
+    assert v8.shape == (8,) and np.array_equal(f8, seg.f)
+    assert np.allclose(values[:8], v8, rtol=1e-8)
+    assert np.allclose(np.abs(vectors[:, :8]), np.abs(seg.f), atol=1e-5)
     u = smcmr.solve(V, F, seg.f)
     assert np.array_equal(u, seg.u)
     assert np.array_equal(smcmr.cluster(u, 4), seg.vertex_labels)

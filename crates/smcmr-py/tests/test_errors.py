@@ -83,8 +83,10 @@ def test_unknown_and_bad_parameters():
         smcmr.segment(V, F, eigs="many")
     with pytest.raises(ValueError, match="^tol must be a finite number, got NaN$"):
         smcmr.segment(V, F, tol=float("nan"))
-    with pytest.raises(ValueError, match="-d must be between 1 and --eigs"):
-        smcmr.segment(V, F, d=20)
+    with pytest.raises(ValueError, match=r"-d must be between 1 and --eigs \(15\), got 20"):
+        smcmr.segment(V, F, d=20, eigs=15)
+    with pytest.raises(ValueError, match="--eigs must be between 1 and 200, got 0"):
+        smcmr.segment(V, F, eigs=0)
 
 
 def test_a_stage_failure_names_the_stage():
