@@ -586,41 +586,10 @@ fn apply_block_dot<const D: usize, const SHARED: bool, T: Coef>(
     let off = &graph.graph.offsets;
     let nb = &graph.graph.neighbors;
     if D > 0 {
-        // the gathers below index p without bounds checks (they were half the loop's
-        // instructions): every neighbour is < n (InRange), and p holds n blocks
+        // the gathers index p without bounds checks (they were half the loop's
+        // instructions): checked in `apply_rows`
         assert!(p.len() == q.len() && p.len() == graph.n * D);
-        // q_l accumulates in registers, starting from p_l and adding the entries in order:
-        // the sums of the slice loop below, bit for bit
-        let mut dot = [0.0; D];
-        for (l, (ql, pl)) in q.chunks_exact_mut(D).zip(p.chunks_exact(D)).enumerate() {
-            let pl: [f64; D] = lanes(pl);
-            let mut s = pl;
-            let (lo, hi) = (off[l], off[l + 1]);
-            let width = if SHARED { 1 } else { D };
-            for (&j, ae) in nb[lo..hi]
-                .iter()
-                .zip(a[lo * width..hi * width].chunks_exact(width))
-            {
-                let j = j as usize;
-                // SAFETY: j < n (InRange) and p.len() == n * D (asserted above)
-                let pj: [f64; D] = std::array::from_fn(|c| unsafe { *p.get_unchecked(j * D + c) });
-                if SHARED {
-                    let ae = ae[0].get();
-                    for c in 0..D {
-                        s[c] += ae * (pl[c] - pj[c]);
-                    }
-                } else {
-                    let ae: [f64; D] = std::array::from_fn(|c| ae[c].get());
-                    for c in 0..D {
-                        s[c] += ae[c] * (pl[c] - pj[c]);
-                    }
-                }
-            }
-            ql.copy_from_slice(&s);
-            for c in 0..D {
-                dot[c] += pl[c] * s[c];
-            }
-        }
+        let dot = apply_rows::<D, SHARED, T>(graph, a, p, q, 0);
         pq.copy_from_slice(&dot);
         return;
     }
