@@ -7,7 +7,8 @@
 //! when `C_t + (A_L P_L + A_R P_R) / A < P` (node visit cost `C_t = 0.5` packet tests,
 //! the best of 0, 0.25, 0.5, 1, 2 by instruction count on PSB meshes 1 and 21); nodes
 //! above 8 triangles are always split (object median when every centroid falls in one
-//! bin). The binary tree is then collapsed into a 4-wide tree (each 4-wide node takes the
+//! bin). Subtrees from [`PAR_BUILD_FROM`] triangles build their two children in parallel,
+//! into the layout of the sequential loop (the same tree bit for bit). The binary tree is then collapsed into a 4-wide tree (each 4-wide node takes the
 //! children of its binary node, repeatedly opening the inner child of largest area until
 //! it has four; Wald, Benthin, Boulos, "Getting rid of packets", IEEE RT 2008), whose
 //! four child boxes are tested at once with SSE; leaf triangles are stored in packets of
@@ -280,70 +281,12 @@ impl Bvh {
             verts.push(v);
         }
         let mut order: Vec<u32> = (0..n as u32).collect();
-        let mut pairs: Vec<Pair> = Vec::with_capacity(n / 2 + 1);
-        pairs.push(Pair::default());
-        // (node index, first, count)
-        let mut work: Vec<(usize, usize, usize)> = vec![(0, 0, n)];
-        while let Some((ni, first, count)) = work.pop() {
-            let mut bb = Aabb::EMPTY;
-            let mut cb = Aabb::EMPTY;
-            for &i in &order[first..first + count] {
-                bb.grow(&boxes[i as usize]);
-                cb.grow_point(cents[i as usize]);
-            }
-            let leaf = |pairs: &mut Vec<Pair>| {
-                pairs[ni >> 1].0[ni & 1] = Node {
-                    lo: [bb.lo[0] - pad, bb.lo[1] - pad, bb.lo[2] - pad],
-                    first: first as u32,
-                    hi: [bb.hi[0] + pad, bb.hi[1] + pad, bb.hi[2] + pad],
-                    count: count as u32,
-                };
-            };
-            if count <= 2 {
-                leaf(&mut pairs);
-                continue;
-            }
-            let split = best_split(&order[first..first + count], &boxes, &cents, &cb);
-            let mid = match split {
-                Some((axis, k, cost))
-                    if cost < bb.half_area() * (count.div_ceil(4) as f32 - TRAVERSAL_COST)
-                        || count > MAX_LEAF =>
-                {
-                    let (s, c) = (&mut order[first..first + count], &cents);
-                    let (lo, scale) = (cb.lo[axis], BINS as f32 / (cb.hi[axis] - cb.lo[axis]));
-                    let m = partition(s, |i| bin(c[i as usize][axis], lo, scale) < k);
-                    if m == 0 || m == count {
-                        count / 2
-                    } else {
-                        m
-                    }
-                }
-                None if count > MAX_LEAF => {
-                    // every centroid in one bin along every axis: object median on the
-                    // widest axis
-                    let axis = widest(&cb);
-                    let c = &cents;
-                    order[first..first + count].sort_unstable_by(|&a, &b| {
-                        c[a as usize][axis].total_cmp(&c[b as usize][axis])
-                    });
-                    count / 2
-                }
-                _ => {
-                    leaf(&mut pairs);
-                    continue;
-                }
-            };
-            let left = 2 * pairs.len();
-            pairs.push(Pair::default());
-            pairs[ni >> 1].0[ni & 1] = Node {
-                lo: [bb.lo[0] - pad, bb.lo[1] - pad, bb.lo[2] - pad],
-                first: left as u32,
-                hi: [bb.hi[0] + pad, bb.hi[1] + pad, bb.hi[2] + pad],
-                count: 0,
-            };
-            work.push((left + 1, first + mid, count - mid));
-            work.push((left, first, mid));
-        }
+        let ctx = BuildCtx {
+            boxes: &boxes,
+            cents: &cents,
+            pad,
+        };
+        let pairs = build_subtree(&mut order, 0, &ctx);
         let flat: Vec<Tri> = order
             .iter()
             .map(|&i| {
@@ -845,6 +788,142 @@ fn cross32(a: [f32; 3], b: [f32; 3]) -> [f32; 3] {
     ]
 }
 
+/// Triangle count from which a subtree's two children are built in parallel
+/// ([`rayon::join`]); smaller subtrees are built by one sequential loop.
+const PAR_BUILD_FROM: usize = 1 << 15;
+
+/// What every subtree of the binary build reads: per-triangle boxes and centroids (in
+/// the BVH's centred `f32` frame) and the box padding.
+struct BuildCtx<'a> {
+    boxes: &'a [Aabb],
+    cents: &'a [[f32; 3]],
+    pad: f32,
+}
+
+impl BuildCtx<'_> {
+    /// The padded node of box `bb`: a leaf of `count` triangles from `first` (build
+    /// order), or with `count == 0` an interior node whose left child is node `first`.
+    fn node(&self, bb: &Aabb, first: u32, count: u32) -> Node {
+        let pad = self.pad;
+        Node {
+            lo: [bb.lo[0] - pad, bb.lo[1] - pad, bb.lo[2] - pad],
+            first,
+            hi: [bb.hi[0] + pad, bb.hi[1] + pad, bb.hi[2] + pad],
+            count,
+        }
+    }
+
+    /// The box of the triangles `order` and where the SAH splits them: `Some(mid)` after
+    /// reordering `order` so that `order[..mid]` goes left, `None` for a leaf (module
+    /// docs for the rule).
+    fn split(&self, order: &mut [u32]) -> (Aabb, Option<usize>) {
+        let count = order.len();
+        let mut bb = Aabb::EMPTY;
+        let mut cb = Aabb::EMPTY;
+        for &i in order.iter() {
+            bb.grow(&self.boxes[i as usize]);
+            cb.grow_point(self.cents[i as usize]);
+        }
+        if count <= 2 {
+            return (bb, None);
+        }
+        let mid = match best_split(order, self.boxes, self.cents, &cb) {
+            Some((axis, k, cost))
+                if cost < bb.half_area() * (count.div_ceil(4) as f32 - TRAVERSAL_COST)
+                    || count > MAX_LEAF =>
+            {
+                let c = self.cents;
+                let (lo, scale) = (cb.lo[axis], BINS as f32 / (cb.hi[axis] - cb.lo[axis]));
+                let m = partition(order, |i| bin(c[i as usize][axis], lo, scale) < k);
+                Some(if m == 0 || m == count { count / 2 } else { m })
+            }
+            None if count > MAX_LEAF => {
+                // every centroid in one bin along every axis: object median on the widest
+                // axis
+                let axis = widest(&cb);
+                let c = self.cents;
+                order
+                    .sort_unstable_by(|&a, &b| c[a as usize][axis].total_cmp(&c[b as usize][axis]));
+                Some(count / 2)
+            }
+            _ => None,
+        };
+        (bb, mid)
+    }
+}
+
+/// The binary subtree over the triangles `order` (reordered into leaf order; `base` is
+/// the position of `order[0]` in the whole build order, which leaves record): pair 0
+/// slot 0 holds the subtree's root, pair 0 slot 1 is unused, and the descendants follow
+/// in depth-first order (the children of a node in one pair, the left subtree's pairs
+/// before the right's), interior nodes naming their left child by its index in this
+/// vector (node `i` is slot `i & 1` of pair `i >> 1`).
+///
+/// From [`PAR_BUILD_FROM`] triangles the two children are built in parallel and their
+/// vectors joined with their interior indices shifted; the layout, the splits and every
+/// box are those of the sequential loop, so the tree is the same bit for bit whatever the
+/// thread count (tested).
+fn build_subtree(order: &mut [u32], base: usize, ctx: &BuildCtx) -> Vec<Pair> {
+    if order.len() < PAR_BUILD_FROM {
+        return build_sequential(order, base, ctx);
+    }
+    let count = order.len();
+    let (bb, mid) = ctx.split(order);
+    let Some(mid) = mid else {
+        return vec![Pair([
+            ctx.node(&bb, base as u32, count as u32),
+            Node::default(),
+        ])];
+    };
+    let (lo, hi) = order.split_at_mut(mid);
+    let (l, r) = rayon::join(
+        || build_subtree(lo, base, ctx),
+        || build_subtree(hi, base + mid, ctx),
+    );
+    // pair 0: this node; pair 1: its children; then l's descendants (l's pair p at
+    // p + 1), then r's (r's pair p at p + l.len())
+    let shift = |mut nd: Node, by: usize| {
+        if nd.count == 0 {
+            nd.first += by as u32;
+        }
+        nd
+    };
+    let (dl, dr) = (2, 2 * l.len());
+    let mut out = Vec::with_capacity(l.len() + r.len());
+    out.push(Pair([ctx.node(&bb, 2, 0), Node::default()]));
+    out.push(Pair([shift(l[0].0[0], dl), shift(r[0].0[0], dr)]));
+    for (v, d) in [(&l, dl), (&r, dr)] {
+        out.extend(
+            v[1..]
+                .iter()
+                .map(|p| Pair([shift(p.0[0], d), shift(p.0[1], d)])),
+        );
+    }
+    out
+}
+
+/// [`build_subtree`] by one loop over an explicit stack of unbuilt nodes.
+fn build_sequential(order: &mut [u32], base: usize, ctx: &BuildCtx) -> Vec<Pair> {
+    let mut pairs: Vec<Pair> = Vec::with_capacity(order.len() / 2 + 1);
+    pairs.push(Pair::default());
+    // (node index, first, count)
+    let mut work: Vec<(usize, usize, usize)> = vec![(0, 0, order.len())];
+    while let Some((ni, first, count)) = work.pop() {
+        let (bb, mid) = ctx.split(&mut order[first..first + count]);
+        pairs[ni >> 1].0[ni & 1] = match mid {
+            None => ctx.node(&bb, (base + first) as u32, count as u32),
+            Some(mid) => {
+                let left = 2 * pairs.len();
+                pairs.push(Pair::default());
+                work.push((left + 1, first + mid, count - mid));
+                work.push((left, first, mid));
+                ctx.node(&bb, left as u32, 0)
+            }
+        };
+    }
+    pairs
+}
+
 fn widest(b: &Aabb) -> usize {
     let e = [b.hi[0] - b.lo[0], b.hi[1] - b.lo[1], b.hi[2] - b.lo[2]];
     if e[0] >= e[1] && e[0] >= e[2] {
@@ -930,6 +1009,72 @@ fn partition(s: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn parallel_build_is_the_sequential_tree() {
+        // random boxes, enough for three levels of parallel splits; with clustered
+        // centroids (identical ones too) so that every branch of the split rule runs
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let n = 5 * PAR_BUILD_FROM + 123;
+        let mut boxes = Vec::with_capacity(n);
+        let mut cents = Vec::with_capacity(n);
+        for i in 0..n {
+            let c: [f32; 3] = if i % 7 == 0 {
+                [0.25, 0.25, 0.25]
+            } else {
+                [0, 1, 2].map(|k| rng.gen_range(-1.0f32..1.0) * (1.0 + k as f32))
+            };
+            let h: [f32; 3] = [0, 1, 2].map(|_| rng.gen_range(0.0f32..0.01));
+            boxes.push(Aabb {
+                lo: [c[0] - h[0], c[1] - h[1], c[2] - h[2]],
+                hi: [c[0] + h[0], c[1] + h[1], c[2] + h[2]],
+            });
+            cents.push(c);
+        }
+        let ctx = BuildCtx {
+            boxes: &boxes,
+            cents: &cents,
+            pad: 1e-5,
+        };
+        let bits = |p: &[Pair]| -> Vec<u32> {
+            p.iter()
+                .flat_map(|p| p.0.iter())
+                .flat_map(|nd| {
+                    let mut v: Vec<u32> = nd.lo.iter().chain(&nd.hi).map(|x| x.to_bits()).collect();
+                    v.extend([nd.first, nd.count]);
+                    v
+                })
+                .collect()
+        };
+        let mut seq_order: Vec<u32> = (0..n as u32).collect();
+        let seq = build_sequential(&mut seq_order, 0, &ctx);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let mut par_order: Vec<u32> = (0..n as u32).collect();
+        let par = pool.install(|| build_subtree(&mut par_order, 0, &ctx));
+        assert_eq!(par_order, seq_order);
+        assert_eq!(par.len(), seq.len());
+        assert!(
+            bits(&par) == bits(&seq),
+            "parallel and sequential trees differ"
+        );
+        // and it is a tree over every triangle: leaves cover 0..n once
+        let mut covered = vec![0u8; n];
+        let mut stack = vec![0usize];
+        while let Some(i) = stack.pop() {
+            let nd = par[i >> 1].0[i & 1];
+            if nd.count == 0 {
+                stack.extend([nd.first as usize, nd.first as usize + 1]);
+            } else {
+                for c in &mut covered[nd.first as usize..(nd.first + nd.count) as usize] {
+                    *c += 1;
+                }
+            }
+        }
+        assert!(covered.iter().all(|&c| c == 1));
+    }
 
     #[test]
     fn simd_and_scalar_kernels_agree() {

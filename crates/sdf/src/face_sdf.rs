@@ -159,7 +159,9 @@ pub(crate) struct Scratch {
 
 /// Casts cones of rays and reduces each to one SDF value.
 pub(crate) struct ConeCaster<'a, T: Tracer> {
-    mesh: &'a Mesh,
+    /// `(b - a) x (c - a)` of every mesh triangle, for the facing test of a hit: one
+    /// read where the triangle's corners would be four anywhere in memory
+    crosses: Vec<[f64; 3]>,
     bvh: &'a T,
     samples: Vec<[f64; 2]>,
     cone_rad: f64,
@@ -173,8 +175,12 @@ impl<'a, T: Tracer> ConeCaster<'a, T> {
             .bounds()
             .map(|(lo, hi)| norm(sub(hi, lo)))
             .unwrap_or(0.0);
+        let crosses = (0..mesh.triangles.len())
+            .into_par_iter()
+            .map(|t| mesh_io::geometry::triangle_cross(mesh, t))
+            .collect();
         ConeCaster {
-            mesh,
+            crosses,
             bvh,
             samples: vogel_disk(params.rays),
             cone_rad: params.cone_angle_deg.to_radians(),
@@ -218,7 +224,7 @@ impl<'a, T: Tracer> ConeCaster<'a, T> {
                     .bvh
                     .intersect_skip(c.origin, d, self.tmax, |t| skip(i, t))
                 {
-                    let hn = mesh_io::geometry::triangle_cross(self.mesh, h.tri as usize);
+                    let hn = self.crosses[h.tri as usize];
                     if dot(d, hn) > 0.0 {
                         s.lens[i * r + s.counts[i]] = h.t;
                         s.counts[i] += 1;

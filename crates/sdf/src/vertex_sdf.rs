@@ -69,19 +69,24 @@ pub fn vertex_sdf_with<T: Tracer>(
     let caster = ConeCaster::new(mesh, bvh, params);
     let normals = mesh_io::vertex_normals(mesh);
     // vertices in first-use order along the BVH leaf order (spatially coherent rays)
-    let mut seen = vec![false; mesh.vertices.len()];
+    let mut pos = vec![u32::MAX; mesh.vertices.len()];
     let mut order: Vec<u32> = Vec::with_capacity(mesh.vertices.len());
     for &t in bvh.face_order() {
         for &v in &mesh.triangles[t as usize] {
-            if !std::mem::replace(&mut seen[v as usize], true) {
+            if pos[v as usize] == u32::MAX {
+                pos[v as usize] = order.len() as u32;
                 order.push(v);
             }
         }
     }
-    let tris = &mesh.triangles;
+    // the triangles incident to each vertex, by its position in `order`: the skip test
+    // of a ray reads its own cone's short list instead of the hit triangle's corners,
+    // which lie anywhere in memory
+    let (inc_off, inc) = incident_triangles(&mesh.triangles, &pos, order.len());
     let in_order: Vec<Option<f64>> = order
         .par_chunks(BATCH)
-        .map_init(Scratch::default, |scratch, chunk| {
+        .enumerate()
+        .map_init(Scratch::default, |scratch, (ci, chunk)| {
             let cones: Vec<Option<Cone>> = chunk
                 .iter()
                 .map(|&v| {
@@ -92,7 +97,11 @@ pub fn vertex_sdf_with<T: Tracer>(
                     })
                 })
                 .collect();
-            caster.cast_batch(&cones, scratch, |i, t| tris[t as usize].contains(&chunk[i]))
+            let base = ci * BATCH;
+            caster.cast_batch(&cones, scratch, |i, t| {
+                let k = base + i;
+                inc[inc_off[k]..inc_off[k + 1]].contains(&t)
+            })
         })
         .collect::<Vec<Vec<Option<f64>>>>()
         .concat();
@@ -108,4 +117,55 @@ pub fn vertex_sdf_with<T: Tracer>(
         normalized,
         missed,
     })
+}
+
+/// Vertex-to-triangle incidence in compressed rows: row `pos[v]` (rows `0..rows`) lists
+/// the triangles having `v` as a corner, in increasing order (a triangle naming `v`
+/// twice is listed twice); vertices with `pos[v] == u32::MAX` are left out. Returns
+/// `(offsets, triangles)`, `rows + 1` offsets.
+fn incident_triangles(tris: &[[u32; 3]], pos: &[u32], rows: usize) -> (Vec<usize>, Vec<u32>) {
+    let mut off = vec![0usize; rows + 1];
+    for t in tris {
+        for &v in t {
+            let p = pos[v as usize];
+            if p != u32::MAX {
+                off[p as usize + 1] += 1;
+            }
+        }
+    }
+    for k in 0..rows {
+        off[k + 1] += off[k];
+    }
+    let mut fill = off.clone();
+    let mut inc = vec![0u32; off[rows]];
+    for (ti, t) in tris.iter().enumerate() {
+        for &v in t {
+            let p = pos[v as usize];
+            if p != u32::MAX {
+                inc[fill[p as usize]] = ti as u32;
+                fill[p as usize] += 1;
+            }
+        }
+    }
+    (off, inc)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn incident_triangles_lists_each_corner_once_per_naming() {
+        // two triangles sharing edge 1-2, a degenerate one naming 3 twice; vertex 4 is
+        // left out (no position); rows are numbered by `pos`
+        let tris = [[0, 1, 2], [2, 1, 3], [3, 3, 1]];
+        let pos = [2, 0, 3, 1, u32::MAX];
+        let (off, inc) = incident_triangles(&tris, &pos, 4);
+        let row = |r: usize| &inc[off[r]..off[r + 1]];
+        assert_eq!(row(0), &[0, 1, 2]); // vertex 1
+        assert_eq!(row(1), &[1, 2, 2]); // vertex 3, named twice by triangle 2
+        assert_eq!(row(2), &[0]); // vertex 0
+        assert_eq!(row(3), &[0, 1]); // vertex 2
+        assert_eq!(off.len(), 5);
+    }
 }
