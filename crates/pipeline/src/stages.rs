@@ -579,6 +579,18 @@ impl<'a> Run<'a> {
         self.given.get(&stage).or_else(|| self.done.get(&stage))
     }
 
+    /// Removes the artifact of `stage` from the run: `(given, artifact)`, `given` telling
+    /// which map it came from (to put it back).
+    fn take(&mut self, stage: Stage) -> Result<(bool, Artifact)> {
+        if let Some(a) = self.given.remove(&stage) {
+            return Ok((true, a));
+        }
+        self.done
+            .remove(&stage)
+            .map(|a| (false, a))
+            .ok_or_else(|| Error::stage(&self.mesh.source, stage.name(), "internal: not computed"))
+    }
+
     fn art(&self, stage: Stage) -> Result<&Artifact> {
         self.artifact(stage)
             .ok_or_else(|| Error::stage(&self.mesh.source, stage.name(), "internal: not computed"))
@@ -635,7 +647,18 @@ impl<'a> Run<'a> {
         let (art, cached) = match stage {
             Stage::Curvature => curvature(c, m)?,
             Stage::Affinity => affinity(c, m, self.art(Stage::Curvature)?, p.affinity_sigma)?,
-            Stage::Spectra => spectra(c, m, self.art(Stage::Affinity)?, p.eigs())?,
+            Stage::Spectra => {
+                // out of its map while the eigensolver holds its arrays (no copy of the
+                // matrix), back in afterwards
+                let (given, mut aff) = self.take(Stage::Affinity)?;
+                let r = spectra(c, m, &mut aff, p.eigs());
+                if given {
+                    self.given.insert(Stage::Affinity, aff);
+                } else {
+                    self.done.insert(Stage::Affinity, aff);
+                }
+                r?
+            }
             Stage::Sdf => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Vertex)?,
             Stage::SdfFaces => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Face)?,
             Stage::Solve => {
@@ -750,25 +773,34 @@ fn affinity(cache: &Cache, m: &MeshInput, h: &Artifact, sigma: f64) -> Result<(A
 }
 
 /// Stage `spectra`: the `k` smallest non-trivial eigenpairs, vectors scaled to [-1, 1].
-fn spectra(cache: &Cache, m: &MeshInput, l: &Artifact, k: usize) -> Result<(Artifact, bool)> {
+fn spectra(cache: &Cache, m: &MeshInput, l: &mut Artifact, k: usize) -> Result<(Artifact, bool)> {
     let key = key(
         Stage::Spectra,
         json!({ "k": k }),
         vec![l.header.digest.clone()],
     );
     cache.get_or_compute(key, || {
-        let Payload::Sparse(s) = &l.payload else {
+        let Payload::Sparse(s) = &mut l.payload else {
             return Err(Error::stage(
                 &m.source,
                 "spectra",
                 "needs a sparse matrix artifact",
             ));
         };
-        let mat =
-            affinity_spectra::SymCsr::new(s.n, s.offsets.clone(), s.cols.clone(), s.vals.clone())
-                .map_err(|e| Error::stage(&m.source, "spectra", e))?;
-        let e = affinity_spectra::smallest_eigenpairs(&mat, k)
-            .map_err(|e| Error::stage(&m.source, "spectra", format!("eigenpairs: {e}")))?;
+        // the matrix takes the artifact's arrays and gives them back below: at 1.77M
+        // vertices a copy was 0.16 GB of the stage's peak. A matrix failing its checks
+        // keeps them (dropped), and the artifact stays as invalid as it was.
+        use std::mem::take;
+        let mat = affinity_spectra::SymCsr::new(
+            s.n,
+            take(&mut s.offsets),
+            take(&mut s.cols),
+            take(&mut s.vals),
+        )
+        .map_err(|e| Error::stage(&m.source, "spectra", e))?;
+        let e = affinity_spectra::smallest_eigenpairs(&mat, k);
+        (s.offsets, s.cols, s.vals) = (mat.offsets, mat.cols, mat.vals);
+        let e = e.map_err(|e| Error::stage(&m.source, "spectra", format!("eigenpairs: {e}")))?;
         Ok((
             Payload::Eigen(Eigen {
                 values: e.values,
@@ -1329,6 +1361,49 @@ impl StageRequest<'_> {
 mod tests {
     use super::*;
     use crate::params::SchemeName;
+
+    #[test]
+    fn spectra_hands_the_affinity_arrays_back() {
+        // the eigensolver takes the affinity artifact's arrays without copying: afterwards
+        // the artifact must be whole again, computed or given, and an invalid one refused
+        let (mesh, _) = embedded_mesh();
+        let cache = Cache::new(None).unwrap();
+        let p = Params {
+            feature: Feature::Spectral,
+            ..Params::default()
+        };
+        let mut run = Run::new(&cache, &mesh, &p, 4);
+        let before = run.get(Stage::Affinity).unwrap().clone();
+        let eig = run.get(Stage::Spectra).unwrap().clone();
+        assert_eq!(run.artifact(Stage::Affinity), Some(&before));
+        let Payload::Eigen(e) = &eig.payload else {
+            panic!("spectra is not an eigen artifact")
+        };
+        assert_eq!(e.values.len(), p.eigs());
+
+        let dir = std::env::temp_dir().join(format!("smcmr-spectra-give-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("affinity.art");
+        let mut given = Run::new(&cache, &mesh, &p, 4);
+        given.give(Stage::Affinity, before.clone(), &path).unwrap();
+        assert_eq!(given.get(Stage::Spectra).unwrap(), &eig);
+        assert_eq!(given.artifact(Stage::Affinity), Some(&before));
+
+        // a non-symmetric matrix under a valid header: the stage's one-line error
+        let mut bad = before.clone();
+        if let Payload::Sparse(s) = &mut bad.payload {
+            let p = s.offsets[0] + 1;
+            s.vals[p] += 1.0;
+        }
+        let mut broken = Run::new(&cache, &mesh, &p, 4);
+        broken.give(Stage::Affinity, bad, &path).unwrap();
+        let err = broken.get(Stage::Spectra).unwrap_err().to_string();
+        assert!(
+            err.contains("spectra") && err.contains("transpose"),
+            "{err}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn needed_follows_the_graph_and_stops_at_given_stages() {
