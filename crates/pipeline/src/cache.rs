@@ -80,6 +80,12 @@ pub struct Cache {
     dir: Option<PathBuf>,
     /// A dry cache never computes: a missing entry is [`Error::NotCached`].
     pub dry: bool,
+    /// The caller runs one [`crate::stages::Run`] at a time over this cache (the
+    /// one-mesh commands), so no two work items ever wait on each other's key locks; a
+    /// run may then compute independent stages side by side on rayon's pool
+    /// (`Run::ensure_beside_sdf`). Leave it `false` (the default) when work items run
+    /// concurrently: a pool worker holding a key could steal a job that needs it.
+    pub exclusive: bool,
     /// Every key looked up (for `smcmr clean`).
     pub touched: Mutex<std::collections::BTreeSet<String>>,
     /// One lock per key being computed, so parallel work items needing the same stage

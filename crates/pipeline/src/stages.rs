@@ -9,7 +9,8 @@
 //! ```
 //! [`Stage::upstream`] is the graph, [`Stage::reads`] the parameters of each stage, and
 //! [`Run`] resolves a request: it computes a target stage and whatever it needs upstream
-//! (through the [`Cache`]), except the stages whose artifacts were given. `segment`, `run`,
+//! (through the [`Cache`]), except the stages whose artifacts were given; in order, or
+//! with an exclusive cache ([`Cache::exclusive`]) the SDF beside the spectral chain. `segment`, `run`,
 //! `psb`, `status` and every stage subcommand go through it. The stage crates themselves
 //! are pure functions and know nothing of artifacts or caches.
 
@@ -425,9 +426,21 @@ pub struct StageDone<'a> {
 /// An observer of finished stages.
 pub type OnStage<'a> = &'a (dyn Fn(&StageDone) + Sync);
 
+fn notify(f: Option<OnStage>, mesh: &str, stage: Stage, seconds: f64, cached: bool) {
+    if let Some(f) = f {
+        f(&StageDone {
+            mesh,
+            stage: stage.name(),
+            seconds,
+            cached,
+        });
+    }
+}
+
 /// One request through the graph for one mesh: give it the artifacts you have
 /// ([`Run::give`]), then ask for any stage ([`Run::get`]); it computes exactly the stages
-/// [`needed`] names, through the cache, in order, and records their timings.
+/// [`needed`] names, through the cache, in order (the SDF beside the spectral chain with an exclusive
+/// cache), and records their timings.
 pub struct Run<'a> {
     cache: &'a Cache,
     mesh: &'a MeshInput,
@@ -617,27 +630,75 @@ impl<'a> Run<'a> {
 
     fn record(&mut self, stage: Stage, art: Artifact, cached: bool, t: Instant) {
         let seconds = t.elapsed().as_secs_f64();
+        notify(self.on_stage, &self.mesh.source, stage, seconds, cached);
+        self.keep(stage, art, seconds);
+    }
+
+    fn keep(&mut self, stage: Stage, art: Artifact, seconds: f64) {
         self.timings.push(Timing {
             stage: stage.name().into(),
             seconds,
         });
-        if let Some(f) = self.on_stage {
-            f(&StageDone {
-                mesh: &self.mesh.source,
-                stage: stage.name(),
-                seconds,
-                cached,
-            });
-        }
         self.done.insert(stage, art);
+    }
+
+    /// The missing upstream stages `missing`, which include `sdf`, with an exclusive
+    /// cache ([`Cache::exclusive`]): the per-vertex SDF (which needs only the mesh) is
+    /// computed beside the others ([`rayon::join`]), so that one large mesh keeps both
+    /// cores busy where the spectral chain runs on one (METIS's ordering, the
+    /// eigensolver's sequential top supernodes). At 1.77M vertices in the default mode:
+    /// 92.5 -> 82.1 s, peak 1.83 -> 2.30 GB. (On a plain thread of its own instead, the
+    /// SDF's pool workers and the spectral chain's thread made three on two cores: 87.3
+    /// s.) The stages are pure, so the artifacts are those of the sequential order; when
+    /// both sides fail, the error is the one that order meets first.
+    fn ensure_beside_sdf(&mut self, missing: &[Stage]) -> Result<()> {
+        let (c, m, p, on_stage) = (self.cache, self.mesh, self.params, self.on_stage);
+        let (sdf_side, rest) = rayon::join(
+            || {
+                let t = Instant::now();
+                let r = sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Vertex);
+                let seconds = t.elapsed().as_secs_f64();
+                if let Ok((_, cached)) = &r {
+                    notify(on_stage, &m.source, Stage::Sdf, seconds, *cached);
+                }
+                (r, seconds)
+            },
+            || -> Result<()> {
+                for u in missing.iter().filter(|u| **u != Stage::Sdf) {
+                    self.ensure(*u)?;
+                }
+                Ok(())
+            },
+        );
+        let (sdf_r, seconds) = sdf_side;
+        let sdf_first = missing.first() == Some(&Stage::Sdf);
+        match (sdf_r, rest) {
+            (Err(e), _) if sdf_first => Err(e),
+            (_, Err(e)) => Err(e),
+            (Err(e), Ok(())) => Err(e),
+            (Ok((art, _)), Ok(())) => {
+                self.keep(Stage::Sdf, art, seconds);
+                Ok(())
+            }
+        }
     }
 
     fn ensure(&mut self, stage: Stage) -> Result<()> {
         if self.artifact(stage).is_some() {
             return Ok(());
         }
-        for u in stage.upstream(self.params) {
-            self.ensure(u)?;
+        let ups = stage.upstream(self.params);
+        let missing: Vec<Stage> = ups
+            .iter()
+            .copied()
+            .filter(|u| self.artifact(*u).is_none())
+            .collect();
+        if self.cache.exclusive && missing.len() >= 2 && missing.contains(&Stage::Sdf) {
+            self.ensure_beside_sdf(&missing)?;
+        } else {
+            for u in ups {
+                self.ensure(u)?;
+            }
         }
         if stage == Stage::Solve {
             self.graph();
@@ -1361,6 +1422,46 @@ impl StageRequest<'_> {
 mod tests {
     use super::*;
     use crate::params::SchemeName;
+
+    #[test]
+    fn sdf_beside_the_spectral_chain_gives_the_sequential_artifacts() {
+        // the combined feature: sdf runs beside curvature -> affinity -> spectra; each
+        // stage is reported once and its artifact is the one a run of that stage alone
+        // computes
+        let (mesh, _) = embedded_mesh();
+        let cache = Cache::new(None).unwrap();
+        let p = Params {
+            feature: Feature::SpectralSdf,
+            ..Params::default()
+        };
+        let mut cache = cache;
+        cache.exclusive = true;
+        let seen = std::sync::Mutex::new(Vec::new());
+        let f = |d: &StageDone| seen.lock().unwrap().push(d.stage.to_string());
+        let mut run = Run::new(&cache, &mesh, &p, 4).observe(&f);
+        run.get(Stage::Solve).unwrap();
+        let mut names = seen.lock().unwrap().clone();
+        names.sort();
+        assert_eq!(
+            names,
+            ["affinity", "curvature", "sdf", "solve", "spectra"].map(String::from)
+        );
+        let mut timed: Vec<String> = run.timings().iter().map(|t| t.stage.clone()).collect();
+        timed.sort();
+        assert_eq!(
+            timed,
+            ["affinity", "curvature", "graph", "sdf", "solve", "spectra"].map(String::from)
+        );
+        for stage in [Stage::Sdf, Stage::Spectra] {
+            let mut alone = Run::new(&cache, &mesh, &p, 4);
+            assert_eq!(
+                run.artifact(stage),
+                Some(alone.get(stage).unwrap()),
+                "{}",
+                stage.name()
+            );
+        }
+    }
 
     #[test]
     fn spectra_hands_the_affinity_arrays_back() {

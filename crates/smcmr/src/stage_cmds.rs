@@ -70,7 +70,9 @@ fn write_art(a: &Artifact, out: &Path, log: &Log) -> Result<()> {
 /// One stage request through the graph: loads the mesh, runs, prints warnings, writes.
 fn stage_request(io: &StageIo, req: StageRequest, params: &Params, log: &Log) -> Result<Artifact> {
     let m = stages::load_mesh(&io.mesh)?;
-    let cache = Cache::new(io.cache.as_deref())?;
+    // one run at a time over this cache: stages may run side by side (Cache::exclusive)
+    let mut cache = Cache::new(io.cache.as_deref())?;
+    cache.exclusive = true;
     let t = Instant::now();
     let (art, warnings, _, k_auto) = req.run(&cache, &m, params, log.on_stage())?;
     for w in warnings {
@@ -207,7 +209,9 @@ pub fn cluster(a: ClusterArgs, log: &Log) -> Result<()> {
 pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
     let (p, set) = a.params.apply();
     stages::check_segmentation_flags(&p, &set)?;
-    let cache = Cache::new(a.cache.as_deref())?;
+    // meshes one after the other, one run at a time: stages may run side by side
+    let mut cache = Cache::new(a.cache.as_deref())?;
+    cache.exclusive = true;
     let ply = if a.ply_binary {
         mesh_io::ply::Encoding::BinaryLittleEndian
     } else {
