@@ -1464,6 +1464,29 @@ mod tests {
     }
 
     #[test]
+    fn a_failing_side_of_the_parallel_upstream_is_the_error() {
+        // the SDF side fails (no Embree in this build), the spectral chain succeeds: the
+        // run reports the SDF's error, as the sequential order would
+        if RayBackend::Embree.available() {
+            eprintln!("skipped: this build has Embree, so its SDF side cannot fail");
+            return;
+        }
+        let (mesh, _) = embedded_mesh();
+        let mut cache = Cache::new(None).unwrap();
+        cache.exclusive = true;
+        let p = Params {
+            feature: Feature::SpectralSdf,
+            ray_backend: RayBackend::Embree,
+            ..Params::default()
+        };
+        let mut run = Run::new(&cache, &mesh, &p, 4);
+        let err = run.get(Stage::Solve).unwrap_err().to_string();
+        assert!(err.contains("embree"), "{err}");
+        assert!(run.artifact(Stage::Sdf).is_none());
+        assert!(run.artifact(Stage::Spectra).is_some());
+    }
+
+    #[test]
     fn spectra_hands_the_affinity_arrays_back() {
         // the eigensolver takes the affinity artifact's arrays without copying: afterwards
         // the artifact must be whole again, computed or given, and an invalid one refused
