@@ -257,30 +257,36 @@ fn pcg_block_n<const D: usize, const SHARED: bool, T: Coef>(
         }
         rz_new.fill(0.0);
         rr.fill(0.0);
-        if par && active.iter().all(|&x| x) {
-            update_par::<D>(
-                &mut x[..],
-                &mut r,
-                &mut z,
-                &p,
-                &q,
-                &inv_diag,
-                &step,
-                &mut rz_new,
-                &mut rr,
-            );
-        } else if D > 0 && active.iter().all(|&x| x) {
-            update::<D>(
-                &mut x[..],
-                &mut r,
-                &mut z,
-                &p,
-                &q,
-                &inv_diag,
-                &step,
-                &mut rz_new,
-                &mut rr,
-            );
+        if D > 0 {
+            // every lane in vector form, the stopped channels' x, r, z left as they are
+            let act: [bool; D] = std::array::from_fn(|c| active[c]);
+            if par {
+                update_par::<D>(
+                    &mut x[..],
+                    &mut r,
+                    &mut z,
+                    &p,
+                    &q,
+                    &inv_diag,
+                    &step,
+                    &act,
+                    &mut rz_new,
+                    &mut rr,
+                );
+            } else {
+                update::<D>(
+                    &mut x[..],
+                    &mut r,
+                    &mut z,
+                    &p,
+                    &q,
+                    &inv_diag,
+                    &step,
+                    &act,
+                    &mut rz_new,
+                    &mut rr,
+                );
+            }
         } else {
             for ((((xl, rl), zl), (pl, ql)), dl) in x
                 .chunks_exact_mut(d)
@@ -309,6 +315,16 @@ fn pcg_block_n<const D: usize, const SHARED: bool, T: Coef>(
         // inactive channels' p is never used again (their x, r, z are left alone), so the
         // update runs over every channel without a branch
         let p_update = |p: &mut [f64], z: &[f64]| {
+            #[cfg(target_arch = "x86_64")]
+            if D.is_multiple_of(4)
+                && D > 0
+                && D <= 16
+                && std::arch::is_x86_feature_detected!("avx2")
+            {
+                // SAFETY: the CPU has AVX2 (checked just above); D is a multiple of 4, <= 16.
+                unsafe { p_update_avx2::<D>(p, z, &beta) };
+                return;
+            }
             for (pl, zl) in p.chunks_exact_mut(d).zip(z.chunks_exact(d)) {
                 for c in 0..d {
                     pl[c] = zl[c] + beta[c] * pl[c];
@@ -344,10 +360,13 @@ fn pcg_block_n<const D: usize, const SHARED: bool, T: Coef>(
     }
 }
 
-/// The fused x, r, z update with `r.z` and `|r|^2` per channel, every channel active, `D`
-/// fixed (the sums in registers, `[f64; D]`, not behind the slices: stores to memory in
-/// the loop would serialise every lane on store-to-load forwarding). The same operations
-/// as the masked loop of [`pcg_block_n`].
+/// The fused x, r, z update with `r.z` and `|r|^2` per channel, `D` fixed (the sums in
+/// registers, `[f64; D]`, not behind the slices: stores to memory in the loop would
+/// serialise every lane on store-to-load forwarding). Channels with `act[c] = false` keep
+/// their `x`, `r`, `z` and get zero sums. The active channels' operations are those of
+/// the masked loop of [`pcg_block_n`], so the same bits. For `D` a multiple of 4 up to 16
+/// on a CPU with AVX2, [`update_avx2`] (LLVM left this loop scalar, with a branch per
+/// lane, a third of the CG's time on the benchmark).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn update<const D: usize>(
@@ -358,6 +377,31 @@ fn update<const D: usize>(
     q: &[f64],
     inv_diag: &[f64],
     step: &[f64],
+    act: &[bool; D],
+    rz_new: &mut [f64],
+    rr: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if D.is_multiple_of(4) && D <= 16 && std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2 (checked just above); D is a multiple of 4, <= 16.
+        unsafe { update_avx2::<D>(x, r, z, p, q, inv_diag, step, act, rz_new, rr) };
+        return;
+    }
+    update_scalar::<D>(x, r, z, p, q, inv_diag, step, act, rz_new, rr)
+}
+
+/// [`update`] in plain Rust (the fallback, and the reference of [`update_avx2`]).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn update_scalar<const D: usize>(
+    x: &mut [f64],
+    r: &mut [f64],
+    z: &mut [f64],
+    p: &[f64],
+    q: &[f64],
+    inv_diag: &[f64],
+    step: &[f64],
+    act: &[bool; D],
     rz_new: &mut [f64],
     rr: &mut [f64],
 ) {
@@ -371,6 +415,9 @@ fn update<const D: usize>(
         .zip(inv_diag.chunks_exact(D))
     {
         for c in 0..D {
+            if !act[c] {
+                continue;
+            }
             xl[c] += step[c] * pl[c];
             let ri = rl[c] - step[c] * ql[c];
             rl[c] = ri;
@@ -382,6 +429,106 @@ fn update<const D: usize>(
     }
     rz_new.copy_from_slice(&rz);
     rr.copy_from_slice(&r2);
+}
+
+/// [`update`] in AVX2 intrinsics, four channels per vector: the same operations per lane
+/// in the same order (multiply, then add or subtract; no FMA), so the same bits; the
+/// stopped channels' lanes are blended back to their old values and masked out of the
+/// sums.
+///
+/// # Safety
+/// The CPU must support AVX2; `D.is_multiple_of(4)`, `D <= 16`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn update_avx2<const D: usize>(
+    x: &mut [f64],
+    r: &mut [f64],
+    z: &mut [f64],
+    p: &[f64],
+    q: &[f64],
+    inv_diag: &[f64],
+    step: &[f64],
+    act: &[bool; D],
+    rz_new: &mut [f64],
+    rr: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    const MAXV: usize = 4;
+    let nv = D / 4;
+    let len = x.len();
+    assert!(D.is_multiple_of(4) && nv <= MAXV && len.is_multiple_of(D));
+    assert!(r.len() == len && z.len() == len && p.len() == len && q.len() == len);
+    assert!(inv_diag.len() == len && step.len() >= D && rz_new.len() >= D && rr.len() >= D);
+    let mut st = [_mm256_setzero_pd(); MAXV];
+    let mut mk = [_mm256_setzero_pd(); MAXV];
+    let on = |c: usize| if act[c] { -1i64 } else { 0 };
+    for k in 0..nv {
+        st[k] = _mm256_loadu_pd(step.as_ptr().add(4 * k));
+        let c = 4 * k;
+        mk[k] = _mm256_castsi256_pd(_mm256_set_epi64x(on(c + 3), on(c + 2), on(c + 1), on(c)));
+    }
+    let mut rz = [_mm256_setzero_pd(); MAXV];
+    let mut r2 = [_mm256_setzero_pd(); MAXV];
+    let (xp, rp, zp) = (x.as_mut_ptr(), r.as_mut_ptr(), z.as_mut_ptr());
+    let (pp, qp, dp) = (p.as_ptr(), q.as_ptr(), inv_diag.as_ptr());
+    let mut o = 0;
+    while o < len {
+        for k in 0..nv {
+            let i = o + 4 * k;
+            let xv = _mm256_loadu_pd(xp.add(i));
+            let rv = _mm256_loadu_pd(rp.add(i));
+            let zv = _mm256_loadu_pd(zp.add(i));
+            let xi = _mm256_add_pd(xv, _mm256_mul_pd(st[k], _mm256_loadu_pd(pp.add(i))));
+            let ri = _mm256_sub_pd(rv, _mm256_mul_pd(st[k], _mm256_loadu_pd(qp.add(i))));
+            let zi = _mm256_mul_pd(ri, _mm256_loadu_pd(dp.add(i)));
+            _mm256_storeu_pd(xp.add(i), _mm256_blendv_pd(xv, xi, mk[k]));
+            _mm256_storeu_pd(rp.add(i), _mm256_blendv_pd(rv, ri, mk[k]));
+            _mm256_storeu_pd(zp.add(i), _mm256_blendv_pd(zv, zi, mk[k]));
+            rz[k] = _mm256_add_pd(rz[k], _mm256_and_pd(_mm256_mul_pd(ri, zi), mk[k]));
+            r2[k] = _mm256_add_pd(r2[k], _mm256_and_pd(_mm256_mul_pd(ri, ri), mk[k]));
+        }
+        o += D;
+    }
+    for k in 0..nv {
+        _mm256_storeu_pd(rz_new.as_mut_ptr().add(4 * k), rz[k]);
+        _mm256_storeu_pd(rr.as_mut_ptr().add(4 * k), r2[k]);
+    }
+}
+
+/// `p <- z + beta p` per channel in AVX2 intrinsics (the closure in [`pcg_block_n`] is
+/// compiled without the caller's target features): the same multiply, then add, per lane.
+///
+/// # Safety
+/// The CPU must support AVX2; `D.is_multiple_of(4)`, `D <= 16`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn p_update_avx2<const D: usize>(p: &mut [f64], z: &[f64], beta: &[f64]) {
+    use std::arch::x86_64::*;
+    const MAXV: usize = 4;
+    let nv = D / 4;
+    let len = p.len();
+    assert!(
+        D.is_multiple_of(4)
+            && nv <= MAXV
+            && len.is_multiple_of(D)
+            && z.len() == len
+            && beta.len() >= D
+    );
+    let mut bv = [_mm256_setzero_pd(); MAXV];
+    for (k, b) in bv.iter_mut().enumerate().take(nv) {
+        *b = _mm256_loadu_pd(beta.as_ptr().add(4 * k));
+    }
+    let (pp, zp) = (p.as_mut_ptr(), z.as_ptr());
+    let mut o = 0;
+    while o < len {
+        for (k, b) in bv.iter().enumerate().take(nv) {
+            let i = o + 4 * k;
+            let v = _mm256_mul_pd(*b, _mm256_loadu_pd(pp.add(i)));
+            _mm256_storeu_pd(pp.add(i), _mm256_add_pd(_mm256_loadu_pd(zp.add(i)), v));
+        }
+        o += D;
+    }
 }
 
 /// [`update`] on chunks of [`PAR_ROWS`] rows in parallel; the chunks' sums are added in
@@ -396,6 +543,7 @@ fn update_par<const D: usize>(
     q: &[f64],
     inv_diag: &[f64],
     step: &[f64],
+    act: &[bool; D],
     rz_new: &mut [f64],
     rr: &mut [f64],
 ) {
@@ -408,7 +556,7 @@ fn update_par<const D: usize>(
         .zip(inv_diag.par_chunks(len))
         .map(|((((xc, rc), zc), (pc, qc)), dc)| {
             let (mut a, mut b) = ([0.0; D], [0.0; D]);
-            update_rows::<D>(xc, rc, zc, pc, qc, dc, step, &mut a, &mut b);
+            update_rows::<D>(xc, rc, zc, pc, qc, dc, step, act, &mut a, &mut b);
             (a, b)
         })
         .collect();
@@ -434,6 +582,7 @@ fn update_rows<const D: usize>(
     q: &[f64],
     inv_diag: &[f64],
     step: &[f64],
+    act: &[bool; D],
     rz_new: &mut [f64],
     rr: &mut [f64],
 ) {
@@ -449,17 +598,18 @@ fn update_rows<const D: usize>(
             q: &[f64],
             inv_diag: &[f64],
             step: &[f64],
+            act: &[bool; D],
             rz_new: &mut [f64],
             rr: &mut [f64],
         ) {
-            update::<D>(x, r, z, p, q, inv_diag, step, rz_new, rr)
+            update::<D>(x, r, z, p, q, inv_diag, step, act, rz_new, rr)
         }
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { avx2::<D>(x, r, z, p, q, inv_diag, step, rz_new, rr) };
+            return unsafe { avx2::<D>(x, r, z, p, q, inv_diag, step, act, rz_new, rr) };
         }
     }
-    update::<D>(x, r, z, p, q, inv_diag, step, rz_new, rr)
+    update::<D>(x, r, z, p, q, inv_diag, step, act, rz_new, rr)
 }
 
 /// [`apply_block_dot`] (`D > 0`) on chunks of [`PAR_ROWS`] rows in parallel; the chunks'
@@ -626,6 +776,69 @@ mod tests {
     use crate::model::Model;
     use crate::SolveParams;
     use rand::{Rng, SeedableRng};
+
+    /// The AVX2 updates are the plain loops bit for bit, with some channels stopped (their
+    /// x, r, z untouched, zero sums) and every vector width they serve.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn avx2_updates_are_the_plain_loops() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            eprintln!("skipped: this CPU has no AVX2");
+            return;
+        }
+        fn case<const D: usize>(rng: &mut rand_chacha::ChaCha8Rng) {
+            let len = 37 * D;
+            let mut v = || -> Vec<f64> { (0..len).map(|_| rng.gen_range(-2.0..2.0)).collect() };
+            let (x, r, z, p, q, dg) = (v(), v(), v(), v(), v(), v());
+            let step: Vec<f64> = (0..D).map(|c| 0.1 + c as f64 * 0.37).collect();
+            let act: [bool; D] = std::array::from_fn(|c| c % 3 != 1);
+            let (mut x1, mut r1, mut z1) = (x.clone(), r.clone(), z.clone());
+            let (mut x2, mut r2, mut z2) = (x.clone(), r.clone(), z.clone());
+            let (mut a1, mut b1, mut a2, mut b2) =
+                (vec![9.0; D], vec![9.0; D], vec![7.0; D], vec![7.0; D]);
+            update_scalar::<D>(
+                &mut x1, &mut r1, &mut z1, &p, &q, &dg, &step, &act, &mut a1, &mut b1,
+            );
+            // SAFETY: AVX2 checked above; D is a multiple of 4, <= 16
+            unsafe {
+                update_avx2::<D>(
+                    &mut x2, &mut r2, &mut z2, &p, &q, &dg, &step, &act, &mut a2, &mut b2,
+                )
+            };
+            let same =
+                |u: &[f64], w: &[f64]| u.iter().zip(w).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(
+                same(&x1, &x2)
+                    && same(&r1, &r2)
+                    && same(&z1, &z2)
+                    && same(&a1, &a2)
+                    && same(&b1, &b2),
+                "D {D}"
+            );
+            for c in (0..D).filter(|&c| !act[c]) {
+                assert_eq!((a1[c], b1[c]), (0.0, 0.0), "D {D}");
+                assert!(
+                    (0..37).all(|l| x1[l * D + c] == x[l * D + c] && r1[l * D + c] == r[l * D + c])
+                );
+            }
+            assert_ne!(x1, x, "D {D}: the active channels moved");
+            let beta: Vec<f64> = (0..D).map(|c| 0.9 - c as f64 * 0.05).collect();
+            let (mut p1, mut p2) = (p.clone(), p.clone());
+            for (pl, zl) in p1.chunks_exact_mut(D).zip(z.chunks_exact(D)) {
+                for c in 0..D {
+                    pl[c] = zl[c] + beta[c] * pl[c];
+                }
+            }
+            // SAFETY: as above
+            unsafe { p_update_avx2::<D>(&mut p2, &z, &beta) };
+            assert!(same(&p1, &p2), "D {D}: p update");
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        case::<4>(&mut rng);
+        case::<8>(&mut rng);
+        case::<12>(&mut rng);
+        case::<16>(&mut rng);
+    }
 
     /// The block solve is, channel by channel, the single-right-hand-side CG (same steps,
     /// same bits), and its reported residuals are the true ones of the returned block.

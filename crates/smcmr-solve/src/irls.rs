@@ -127,16 +127,23 @@ pub(crate) fn run_batch(
         if active.is_empty() {
             break;
         }
-        let d = active.len();
+        // the block has `d` lanes, the active channels and zero padding (a lane with zero
+        // data and coefficients stays zero and is stopped at once)
+        let d = lanes_for(active.len());
+        let fresh = |v: &mut Vec<f64>, len: usize| {
+            v.clear();
+            v.resize(len, 0.0);
+        };
         if par {
+            a32.clear();
             a32.resize(ne * d, 0.0);
         } else {
-            a.resize(ne * d, 0.0);
+            fresh(&mut a, ne * d);
         }
-        xb.resize(n * d, 0.0);
-        fb.resize(n * d, 0.0);
+        fresh(&mut xb, n * d);
+        fresh(&mut fb, n * d);
         if par {
-            block_coefficients_par(ms, &active, &u, &mut a32, &mut xb, &mut fb);
+            block_coefficients_par(ms, &active, d, &u, &mut a32, &mut xb, &mut fb);
         } else {
             for (slot, &c) in active.iter().enumerate() {
                 s.coefficients_at(&ms[c], &u[c]);
@@ -163,7 +170,7 @@ pub(crate) fn run_batch(
             params.cg_tol,
             par,
         );
-        let mut still = Vec::with_capacity(d);
+        let mut still = Vec::with_capacity(active.len());
         if par {
             // each active channel on its own thread: unpack, relative change, energy
             let mut work: Vec<(usize, usize, &mut Vec<f64>, &mut ChannelLog)> = u
@@ -230,20 +237,31 @@ pub(crate) fn run_batch(
         .collect())
 }
 
+/// The block width [`pcg_block`] gets for `c` channels: `c` rounded up to a multiple of
+/// four from 3 to 16 channels (the CG's channel loops then run in whole 4-wide vectors;
+/// with 7 channels, say, after one has stopped, they ran as scalar code), `c` otherwise.
+fn lanes_for(c: usize) -> usize {
+    if (3..=16).contains(&c) {
+        c.div_ceil(4) * 4
+    } else {
+        c
+    }
+}
+
 /// The lagged coefficients of the `active` channels into the edge-major block `a`
-/// (`a[e * d + slot]`), and their iterates and data into the vertex-major blocks `xb`
-/// and `fb`, on every core: each channel's `g` and `b` on its own thread, then the rows in
+/// (`a[e * d + slot]`, `d >= active.len()` lanes, the padding left as it is), and their
+/// iterates and data into the vertex-major blocks `xb` and `fb`, on every core: each channel's `g` and `b` on its own thread, then the rows in
 /// chunks. The same operations per value as [`Scratch::coefficients_at`] and the
 /// sequential packing, so the same bits.
 fn block_coefficients_par(
     ms: &[Model<'_>],
     active: &[usize],
+    d: usize,
     u: &[Vec<f64>],
     a: &mut [f32],
     xb: &mut [f64],
     fb: &mut [f64],
 ) {
-    let d = active.len();
     let graph = ms[active[0]].graph;
     let n = graph.n_vertices();
     let bs: Vec<Vec<f64>> = active
@@ -310,7 +328,7 @@ mod tests {
         let n = mesh.n_vertices();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let pos: Vec<[f64; 3]> = mesh.vertices.clone();
-        for d in [2usize, 3, 4, 8, 17] {
+        for d in [2usize, 3, 4, 6, 8, 13, 17] {
             let f: Vec<Vec<f64>> = (0..d)
                 .map(|c| {
                     (0..n)
