@@ -128,8 +128,14 @@ pub(crate) fn run_batch(
             break;
         }
         // the block has `d` lanes, the active channels and zero padding (a lane with zero
-        // data and coefficients stays zero and is stopped at once)
-        let d = lanes_for(active.len());
+        // data and coefficients stays zero and is stopped at once); not on one large
+        // mesh's path, whose passes are memory-bound: there a padded lane is a quarter
+        // more stream (1.77M vertices, solve stage 20.7 / 22.4 -> 23.1 / 24.3 s padded)
+        let d = if par {
+            active.len()
+        } else {
+            lanes_for(active.len())
+        };
         let fresh = |v: &mut Vec<f64>, len: usize| {
             v.clear();
             v.resize(len, 0.0);
