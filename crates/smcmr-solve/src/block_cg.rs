@@ -48,6 +48,9 @@ pub(crate) enum Coefs<'a> {
 /// A stored coefficient: read as `f64`.
 pub(crate) trait Coef: Copy + Send + Sync {
     fn get(self) -> f64;
+    /// The slice itself when the coefficients are `f64` (the AVX2 matrix pass reads
+    /// those directly), `None` otherwise.
+    fn as_f64(a: &[Self]) -> Option<&[f64]>;
 }
 
 impl Coef for f64 {
@@ -55,12 +58,20 @@ impl Coef for f64 {
     fn get(self) -> f64 {
         self
     }
+    #[inline(always)]
+    fn as_f64(a: &[f64]) -> Option<&[f64]> {
+        Some(a)
+    }
 }
 
 impl Coef for f32 {
     #[inline(always)]
     fn get(self) -> f64 {
         f64::from(self)
+    }
+    #[inline(always)]
+    fn as_f64(_: &[f32]) -> Option<&[f64]> {
+        None
     }
 }
 
@@ -675,6 +686,13 @@ fn apply_rows<const D: usize, const SHARED: bool, T: Coef>(
     q: &mut [f64],
     r0: usize,
 ) -> [f64; D] {
+    #[cfg(target_arch = "x86_64")]
+    if !SHARED && D.is_multiple_of(4) && D <= 16 && std::arch::is_x86_feature_detected!("avx2") {
+        if let Some(a) = T::as_f64(a) {
+            // SAFETY: the CPU has AVX2 (checked just above); D is a multiple of 4, <= 16.
+            return unsafe { apply_rows_avx2::<D>(graph, a, p, q, r0) };
+        }
+    }
     let off = &graph.graph.offsets;
     let nb = &graph.graph.neighbors;
     // the gathers index p without bounds checks: every neighbour is < n (InRange), and p
@@ -712,6 +730,61 @@ fn apply_rows<const D: usize, const SHARED: bool, T: Coef>(
         }
     }
     dot
+}
+
+/// [`apply_rows`] for per-channel `f64` coefficients in AVX2 intrinsics, four channels
+/// per vector: per lane the same subtract, multiply, add in entry order, and the same
+/// `p . q` sum, so the same bits (tested against the plain loop).
+///
+/// # Safety
+/// The CPU must support AVX2; `D % 4 == 0`, `D <= 16`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn apply_rows_avx2<const D: usize>(
+    graph: &InRange<'_>,
+    a: &[f64],
+    p: &[f64],
+    q: &mut [f64],
+    r0: usize,
+) -> [f64; D] {
+    use std::arch::x86_64::*;
+    const MAXV: usize = 4;
+    let nv = D / 4;
+    let off = &graph.graph.offsets;
+    let nb = &graph.graph.neighbors;
+    let rows = q.len() / D;
+    // the loads below are unchecked: every neighbour is < n (InRange), p holds n blocks,
+    // a holds D values per entry of the rows
+    assert!(D.is_multiple_of(4) && nv <= MAXV && q.len().is_multiple_of(D));
+    assert!(p.len() == graph.n * D && r0 + rows <= graph.n && off.len() > r0 + rows);
+    assert!(a.len() >= off[r0 + rows] * D && off[r0 + rows] <= nb.len());
+    let (pp, ap, qp) = (p.as_ptr(), a.as_ptr(), q.as_mut_ptr());
+    let mut dot = [_mm256_setzero_pd(); MAXV];
+    for i in 0..rows {
+        let l = r0 + i;
+        let mut pl = [_mm256_setzero_pd(); MAXV];
+        for (k, v) in pl.iter_mut().enumerate().take(nv) {
+            *v = _mm256_loadu_pd(pp.add(l * D + 4 * k));
+        }
+        let mut s = pl;
+        for e in off[l]..off[l + 1] {
+            let j = *nb.get_unchecked(e) as usize;
+            for k in 0..nv {
+                let pj = _mm256_loadu_pd(pp.add(j * D + 4 * k));
+                let ae = _mm256_loadu_pd(ap.add(e * D + 4 * k));
+                s[k] = _mm256_add_pd(s[k], _mm256_mul_pd(ae, _mm256_sub_pd(pl[k], pj)));
+            }
+        }
+        for k in 0..nv {
+            _mm256_storeu_pd(qp.add(i * D + 4 * k), s[k]);
+            dot[k] = _mm256_add_pd(dot[k], _mm256_mul_pd(pl[k], s[k]));
+        }
+    }
+    let mut out = [0.0; D];
+    for (k, v) in dot.iter().enumerate().take(nv) {
+        _mm256_storeu_pd(out.as_mut_ptr().add(4 * k), *v);
+    }
+    out
 }
 
 /// The first `D` values of `v` as an array (`v.len() >= D`).
