@@ -271,33 +271,19 @@ fn pcg_block_n<const D: usize, const SHARED: bool, T: Coef>(
         if D > 0 {
             // every lane in vector form, the stopped channels' x, r, z left as they are
             let act: [bool; D] = std::array::from_fn(|c| active[c]);
-            if par {
-                update_par::<D>(
-                    &mut x[..],
-                    &mut r,
-                    &mut z,
-                    &p,
-                    &q,
-                    &inv_diag,
-                    &step,
-                    &act,
-                    &mut rz_new,
-                    &mut rr,
-                );
-            } else {
-                update::<D>(
-                    &mut x[..],
-                    &mut r,
-                    &mut z,
-                    &p,
-                    &q,
-                    &inv_diag,
-                    &step,
-                    &act,
-                    &mut rz_new,
-                    &mut rr,
-                );
-            }
+            let upd: UpdateFn<D> = if par { update_par::<D> } else { update::<D> };
+            upd(
+                &mut x[..],
+                &mut r,
+                &mut z,
+                &p,
+                &q,
+                &inv_diag,
+                &step,
+                &act,
+                &mut rz_new,
+                &mut rr,
+            );
         } else {
             for ((((xl, rl), zl), (pl, ql)), dl) in x
                 .chunks_exact_mut(d)
@@ -370,6 +356,21 @@ fn pcg_block_n<const D: usize, const SHARED: bool, T: Coef>(
         rhs_norm,
     }
 }
+
+/// The signature shared by [`update`] and [`update_par`]: `x, r, z, p, q, inv_diag, step,
+/// act, rz_new, rr`.
+type UpdateFn<const D: usize> = fn(
+    &mut [f64],
+    &mut [f64],
+    &mut [f64],
+    &[f64],
+    &[f64],
+    &[f64],
+    &[f64],
+    &[bool; D],
+    &mut [f64],
+    &mut [f64],
+);
 
 /// The fused x, r, z update with `r.z` and `|r|^2` per channel, `D` fixed (the sums in
 /// registers, `[f64; D]`, not behind the slices: stores to memory in the loop would

@@ -136,18 +136,19 @@ pub(crate) fn run_batch(
         } else {
             lanes_for(active.len())
         };
-        let fresh = |v: &mut Vec<f64>, len: usize| {
-            v.clear();
-            v.resize(len, 0.0);
-        };
+        // every lane of an active channel is written below; only padding needs zeros
+        if d > active.len() {
+            a.clear();
+            xb.clear();
+            fb.clear();
+        }
         if par {
-            a32.clear();
             a32.resize(ne * d, 0.0);
         } else {
-            fresh(&mut a, ne * d);
+            a.resize(ne * d, 0.0);
         }
-        fresh(&mut xb, n * d);
-        fresh(&mut fb, n * d);
+        xb.resize(n * d, 0.0);
+        fb.resize(n * d, 0.0);
         if par {
             block_coefficients_par(ms, &active, d, &u, &mut a32, &mut xb, &mut fb);
         } else {
@@ -256,8 +257,8 @@ fn lanes_for(c: usize) -> usize {
 
 /// The lagged coefficients of the `active` channels into the edge-major block `a`
 /// (`a[e * d + slot]`, `d >= active.len()` lanes, the padding left as it is), and their
-/// iterates and data into the vertex-major blocks `xb` and `fb`, on every core: each channel's `g` and `b` on its own thread, then the rows in
-/// chunks. The same operations per value as [`Scratch::coefficients_at`] and the
+/// iterates and data into the vertex-major blocks `xb` and `fb`, on every core: each
+/// channel's `g` and `b` on its own thread, then the rows in chunks. The same operations per value as [`Scratch::coefficients_at`] and the
 /// sequential packing, so the same bits.
 fn block_coefficients_par(
     ms: &[Model<'_>],
