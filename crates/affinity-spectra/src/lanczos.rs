@@ -36,7 +36,7 @@
 //! spectrum.
 
 use crate::error::Error;
-use crate::nested_dissection::nested_dissection;
+use crate::nested_dissection::{order_pattern, FillOrdering, NESTED_DISSECTION_FROM_ROWS};
 use crate::symcsr::SymCsr;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::matmul::matmul;
@@ -159,6 +159,34 @@ pub fn smallest_eigenpairs_with(
     k: usize,
     opts: &LanczosOptions,
 ) -> Result<Eigenpairs, Error> {
+    eigenpairs(l, k, opts, None)
+}
+
+/// [`smallest_eigenpairs`] with the fill-reducing ordering computed ahead by
+/// [`crate::fill_reducing_ordering`] from the matrix's vertex graph (for instance beside
+/// the stages that build the matrix, since it needs only the mesh): the same eigenpairs,
+/// bit for bit, without the ordering's time (about 11.5 s at 1.77M rows). `ordering` is
+/// used only from [`crate::NESTED_DISSECTION_FROM_ROWS`] rows and only when it was
+/// computed for `l`'s off-diagonal pattern; an ordering for another pattern is replaced
+/// by the matrix's own, with a warning in [`Eigenpairs::warnings`]. Taken by value: it is
+/// dropped once the matrix is factorised.
+///
+/// # Errors
+/// As [`smallest_eigenpairs_with`].
+pub fn smallest_eigenpairs_ordered(
+    l: &SymCsr,
+    k: usize,
+    ordering: Option<FillOrdering>,
+) -> Result<Eigenpairs, Error> {
+    eigenpairs(l, k, &LanczosOptions::for_rows(l.n), ordering)
+}
+
+fn eigenpairs(
+    l: &SymCsr,
+    k: usize,
+    opts: &LanczosOptions,
+    ordering: Option<FillOrdering>,
+) -> Result<Eigenpairs, Error> {
     let n = l.n;
     if n == 0 {
         return Err(Error::invalid("empty matrix"));
@@ -234,7 +262,11 @@ pub fn smallest_eigenpairs_with(
             norm,
             opts,
             restart_rows,
-            n >= ND_FROM_ROWS,
+            match ordering {
+                _ if n < ND_FROM_ROWS => Ordering::Amd,
+                Some(o) => Ordering::Given(o),
+                None => Ordering::Nested,
+            },
             &mut out.warnings,
         )?
     };
@@ -405,11 +437,14 @@ fn shifted_lower(l: &SymCsr, s: f64) -> Result<SparseColMat<u32, f64>, Error> {
 /// A sparse Cholesky factorisation `L + sI = P^T G G^T P` (AMD or a given ordering) with a
 /// reusable solve workspace for `b` right-hand sides.
 struct Factor {
-    symbolic: SymbolicCholesky<u32>,
     values: Vec<f64>,
-    buf: MemBuffer,
-    /// Supernodal layout copied out of `symbolic` for [`Factor::solve`]'s own kernel,
-    /// `None` when faer chose the simplicial factorisation.
+    /// faer's symbolic factorisation and solve workspace, kept only when [`Factor::solve`]
+    /// goes through faer's solve (block sizes outside `2..=8`, or no own layout): the own
+    /// kernels below hold copies of what they read, and at 1.77M rows faer's structure
+    /// and workspace were 0.13 GB of the eigensolver's peak.
+    faer: Option<(SymbolicCholesky<u32>, MemBuffer)>,
+    /// Supernodal layout copied out of the symbolic factorisation for [`Factor::solve`]'s
+    /// own kernel, `None` when faer chose the simplicial factorisation.
     supernodes: Option<Supernodes>,
     /// The same for a simplicial factorisation.
     simplicial: Option<Simplicial>,
@@ -1069,25 +1104,33 @@ impl Simplicial {
 
 impl Factor {
     /// `nd`: a fill-reducing permutation `(fwd, inv)` to use instead of faer's AMD
-    /// ([`nested_dissection`]).
+    /// ([`crate::fill_reducing_ordering`]). `keep_faer`: keep faer's symbolic factorisation and solve
+    /// workspace even when an own kernel serves `b` (tests compare the two solves).
     fn new(
         a: &SparseColMat<u32, f64>,
         b: usize,
         threshold: SupernodalThreshold,
-        nd: Option<&(Vec<u32>, Vec<u32>)>,
+        nd: Option<&FillOrdering>,
         par: Par,
+        keep_faer: bool,
     ) -> Result<Self, Error> {
         let oom = |_| Error::numerical("out of memory in the Cholesky factorisation");
         // faer picks simplicial or supernodal by its flop-ratio heuristic; forcing either
         // changed the time on mesh 317 by less than the measurement noise
-        let params = CholeskySymbolicParams {
+        // With the nested-dissection ordering the supernodes are not relaxed (merged
+        // with explicit zeros): at 1.77M rows faer's default relaxation stored 112M values
+        // against 108M fundamental ones (31 MB more) at the same speed (eigensolve 27.4 /
+        // 27.8 s without, 27.6 / 28.0 s with, alternating runs, 2026-12-23). AMD-ordered
+        // factors (the benchmark's meshes) keep faer's default and their bits.
+        let mut params = CholeskySymbolicParams {
             supernodal_flop_ratio_threshold: threshold,
             ..Default::default()
         };
+        if nd.is_some() {
+            params.supernodal_params.relax = None;
+        }
         let ordering = match nd {
-            Some((fwd, inv)) => {
-                SymmetricOrdering::Custom(PermRef::new_checked(fwd, inv, a.nrows()))
-            }
+            Some(o) => SymmetricOrdering::Custom(PermRef::new_checked(&o.fwd, &o.inv, a.nrows())),
             None => SymmetricOrdering::Amd,
         };
         let symbolic = factorize_symbolic_cholesky(a.symbolic(), Side::Lower, ordering, params)
@@ -1108,8 +1151,7 @@ impl Factor {
                 Default::default(),
             )
             .map_err(|e| Error::numerical(format!("Cholesky factorisation: {e:?}")))?;
-        let buf =
-            MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(b, par)).map_err(oom)?;
+        drop(fbuf);
         let (supernodes, simplicial) = if (2..=8).contains(&b) {
             (
                 Supernodes::new(
@@ -1121,10 +1163,16 @@ impl Factor {
         } else {
             (None, None)
         };
+        let faer = if keep_faer || (supernodes.is_none() && simplicial.is_none()) {
+            let buf =
+                MemBuffer::try_new(symbolic.solve_in_place_scratch::<f64>(b, par)).map_err(oom)?;
+            Some((symbolic, buf))
+        } else {
+            None
+        };
         Ok(Factor {
-            symbolic,
             values,
-            buf,
+            faer,
             supernodes,
             simplicial,
         })
@@ -1164,13 +1212,26 @@ impl Factor {
                 _ => {}
             }
         }
-        let n = self.symbolic.nrows();
+        self.faer_solve(rhs, b, par);
+    }
+
+    /// `rhs <- (L + sI)^{-1} rhs` by faer's solve.
+    ///
+    /// # Panics
+    /// When faer's structure was not kept ([`Factor::new`]'s `keep_faer`, or an own kernel
+    /// for `b`): [`Factor::solve`] only calls it for a block size it was built for.
+    fn faer_solve(&mut self, rhs: &mut [f64], b: usize, par: Par) {
+        let (symbolic, buf) = self
+            .faer
+            .as_mut()
+            .expect("faer's symbolic factorisation kept for this block size");
+        let n = symbolic.nrows();
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, b);
-        LltRef::new(&self.symbolic, &self.values).solve_in_place_with_conj(
+        LltRef::new(symbolic, &self.values).solve_in_place_with_conj(
             Conj::No,
             rhs,
             par,
-            MemStack::new(&mut self.buf),
+            MemStack::new(buf),
         );
     }
 }
@@ -1184,26 +1245,26 @@ impl Factor {
 /// streamed the whole factor). 1.77M rows: the solves 15.3 -> 12.4 s of a 38.7 -> 36.7 s
 /// spectra command; a third of the factor stays in the sequential top supernodes.
 const PAR_FROM_ROWS: usize = 200_000;
-/// From this many rows on the factorisation uses METIS's nested-dissection ordering
-/// ([`nested_dissection`]) instead of faer's approximate minimum degree: on planar-like
-/// graphs its fill grows as `n log n`. Measured on 317 subdivided to 1.77M rows (both
-/// cores, same session): 112M factor values against AMD's 224M (0.9 against 1.8 GB), the
-/// spectra command's peak 2.39 against 3.22 GB; ordering 14-16 s against AMD's 3.4 s
-/// (METIS runs on one thread) but the numeric factorisation 7.4 against 18 s and the 100
-/// solves 12.3 against 17.4 s, so the time is about even: the spectra command took 49.2
-/// against 57.5 s in one pair of runs, 37.3 against 37.2 s and 44.3 against 43.1 s in
-/// two alternating pairs later. At 443.6k rows: 24.3M against 43.7M values. On the
-/// benchmark's meshes (n <= 28k) the two orderings are about even (mesh 1: 98k against
-/// AMD's 92k values), so they keep AMD and their bits.
-const ND_FROM_ROWS: usize = 200_000;
+/// From this many rows on the factorisation is ordered by nested dissection.
+const ND_FROM_ROWS: usize = NESTED_DISSECTION_FROM_ROWS;
 /// Rows per block of the in-place thick restart (from [`PAR_FROM_ROWS`] rows).
 const RESTART_ROWS: usize = 1 << 16;
+
+/// The fill-reducing ordering of [`block_lanczos`]'s factorisation.
+enum Ordering {
+    /// faer's approximate minimum degree.
+    Amd,
+    /// Nested dissection of the matrix's pattern ([`order_pattern`]).
+    Nested,
+    /// Nested dissection computed ahead ([`crate::fill_reducing_ordering`]); used when it
+    /// is for the matrix's pattern, otherwise recomputed (with a warning).
+    Given(FillOrdering),
+}
 
 /// Shift-invert thick-restart block Lanczos; returns the `nev` Ritz vectors of largest
 /// `theta` (smallest `lambda`) and the number of single-vector solves. `restart_rows`:
 /// form the restart's Ritz vectors in place, that many rows at a time (`None`: as one
-/// `n x keep` product). `nested`: order the factorisation by nested dissection
-/// ([`nested_dissection`]) instead of AMD.
+/// `n x keep` product). `ordering`: the factorisation's fill-reducing ordering.
 #[allow(clippy::too_many_arguments)]
 fn block_lanczos(
     l: &SymCsr,
@@ -1214,7 +1275,7 @@ fn block_lanczos(
     norm: f64,
     opts: &LanczosOptions,
     restart_rows: Option<usize>,
-    nested: bool,
+    ordering: Ordering,
     warnings: &mut Vec<String>,
 ) -> Result<(Vec<Vec<f64>>, usize), Error> {
     let n = l.n;
@@ -1230,26 +1291,33 @@ fn block_lanczos(
     // factorise L + sI, raising the shift if rounding makes it indefinite
     let mut shift = opts.shift * norm;
     let mut llt = None;
-    // the pattern of L + sI does not depend on s: one ordering for every attempt, from
-    // the first attempt's matrix
-    let mut a = shifted_lower(l, shift)?;
-    let nd = if nested {
-        let sym = a.symbolic();
-        Some(nested_dissection(n, sym.col_ptr(), sym.row_idx())?)
-    } else {
-        None
+    // the pattern of L + sI does not depend on s: one ordering for every attempt
+    let nd = match ordering {
+        Ordering::Amd => None,
+        Ordering::Given(o) if o.is_for(n, &l.offsets, &l.cols) => Some(o),
+        given => {
+            if matches!(given, Ordering::Given(_)) {
+                warnings.push(
+                    "the fill-reducing ordering handed in was computed for another \
+                     pattern; ordered this matrix instead"
+                        .into(),
+                );
+            }
+            Some(order_pattern(n, &l.offsets, &l.cols)?)
+        }
     };
+    let mut a = shifted_lower(l, shift)?;
     for attempt in 0..3 {
         if attempt > 0 {
             shift *= 100.0;
             a = shifted_lower(l, shift)?;
         }
-        if let Ok(f) = Factor::new(&a, b, SupernodalThreshold::AUTO, nd.as_ref(), par) {
+        if let Ok(f) = Factor::new(&a, b, SupernodalThreshold::AUTO, nd.as_ref(), par, false) {
             llt = Some(f);
             break;
         }
     }
-    drop(a);
+    drop((a, nd));
     let mut llt = llt.ok_or_else(|| {
         Error::numerical("Cholesky factorisation of L + sI failed (matrix not PSD?)")
     })?;
@@ -1585,9 +1653,17 @@ mod tests {
         let s = 1e-3;
         let a = shifted_lower(&l, s).unwrap();
         for b in [1, 2, 3, 4, 5, 8, 9] {
-            let mut f =
-                Factor::new(&a, b, SupernodalThreshold::FORCE_SUPERNODAL, None, Par::Seq).unwrap();
+            let mut f = Factor::new(
+                &a,
+                b,
+                SupernodalThreshold::FORCE_SUPERNODAL,
+                None,
+                Par::Seq,
+                false,
+            )
+            .unwrap();
             assert_eq!(f.supernodes.is_some(), (2..=8).contains(&b));
+            assert_eq!(f.faer.is_some(), !(2..=8).contains(&b));
             let mut rng = SplitMix(b as u64);
             let rhs: Vec<f64> = (0..n * b).map(|_| rng.next_f64()).collect();
             let mut x = rhs.clone();
@@ -1625,7 +1701,15 @@ mod tests {
         let n = l.n;
         let s = 1e-3;
         let a = shifted_lower(&l, s).unwrap();
-        let f = Factor::new(&a, 4, SupernodalThreshold::FORCE_SUPERNODAL, None, Par::Seq).unwrap();
+        let f = Factor::new(
+            &a,
+            4,
+            SupernodalThreshold::FORCE_SUPERNODAL,
+            None,
+            Par::Seq,
+            false,
+        )
+        .unwrap();
         let mut sn = f.supernodes.unwrap();
         assert!(sn.split.is_none(), "a sequential factor is not split");
         sn.split = TreeSplit::new(&sn.begin, &sn.row_ptr, &sn.val_ptr, &sn.rows, 8);
@@ -1675,21 +1759,34 @@ mod tests {
         let n = l.n;
         let a = shifted_lower(&l, 1e-3).unwrap();
         for b in [1, 2, 3, 4, 8] {
-            let mut f =
-                Factor::new(&a, b, SupernodalThreshold::FORCE_SIMPLICIAL, None, Par::Seq).unwrap();
+            let mut f = Factor::new(
+                &a,
+                b,
+                SupernodalThreshold::FORCE_SIMPLICIAL,
+                None,
+                Par::Seq,
+                true,
+            )
+            .unwrap();
             assert!(f.supernodes.is_none());
             assert_eq!(f.simplicial.is_some(), (2..=8).contains(&b));
+            // without `keep_faer`, faer's structure is kept only where its solve is used
+            let lean = Factor::new(
+                &a,
+                b,
+                SupernodalThreshold::FORCE_SIMPLICIAL,
+                None,
+                Par::Seq,
+                false,
+            )
+            .unwrap();
+            assert_eq!(lean.faer.is_some(), !(2..=8).contains(&b));
             let mut rng = SplitMix(30 + b as u64);
             let rhs: Vec<f64> = (0..n * b).map(|_| rng.next_f64() - 0.5).collect();
             let mut own = rhs.clone();
             f.solve(&mut own, b, Par::Seq);
             let mut faer_x = rhs.clone();
-            LltRef::new(&f.symbolic, &f.values).solve_in_place_with_conj(
-                Conj::No,
-                MatMut::from_column_major_slice_mut(&mut faer_x, n, b),
-                Par::Seq,
-                MemStack::new(&mut f.buf),
-            );
+            f.faer_solve(&mut faer_x, b, Par::Seq);
             assert_eq!(own, faer_x, "b = {b}");
             assert!(own.iter().all(|v| v.is_finite()) && own != rhs);
         }
@@ -1708,7 +1805,19 @@ mod tests {
         };
         let run = |rows: Option<usize>| {
             let mut w = Vec::new();
-            block_lanczos(&l, &consts, 6, 4, 20, norm, &opts, rows, false, &mut w).unwrap()
+            block_lanczos(
+                &l,
+                &consts,
+                6,
+                4,
+                20,
+                norm,
+                &opts,
+                rows,
+                Ordering::Amd,
+                &mut w,
+            )
+            .unwrap()
         };
         let (whole, solves) = run(None);
         assert!(solves > 20, "restarts were taken ({solves} solves)");
@@ -1736,23 +1845,39 @@ mod tests {
         let consts = Constants::new(&l);
         let norm = l.norm_inf();
         let opts = LanczosOptions::default();
-        let run = |nested: bool| {
+        let run = |ordering: Ordering| {
             let mut w = Vec::new();
             let (vecs, _) =
-                block_lanczos(&l, &consts, 8, 4, 32, norm, &opts, None, nested, &mut w).unwrap();
+                block_lanczos(&l, &consts, 8, 4, 32, norm, &opts, None, ordering, &mut w).unwrap();
             let mut out = Eigenpairs::default();
             finish(&l, vecs, norm, &mut out);
-            assert!(
-                w.is_empty() && out.warnings.is_empty(),
-                "{w:?} {:?}",
-                out.warnings
-            );
-            out.values
+            assert!(out.warnings.is_empty(), "{:?}", out.warnings);
+            (out, w)
         };
-        let (amd, nd) = (run(false), run(true));
-        assert_eq!(amd.len(), 8);
-        for (a, b) in amd.iter().zip(&nd) {
+        let ((amd, w1), (nd, w2)) = (run(Ordering::Amd), run(Ordering::Nested));
+        assert!(w1.is_empty() && w2.is_empty(), "{w1:?} {w2:?}");
+        assert_eq!(amd.values.len(), 8);
+        for (a, b) in amd.values.iter().zip(&nd.values) {
             assert!((a - b).abs() <= 1e-9 * a.abs(), "{a} vs {b}");
         }
+        // an ordering computed ahead from the vertex graph (the pattern without its
+        // diagonal) gives the same pairs bit for bit
+        let (mut offsets, mut nbrs) = (vec![0usize], Vec::new());
+        for i in 0..l.n {
+            let row = &l.cols[l.offsets[i]..l.offsets[i + 1]];
+            nbrs.extend(row.iter().filter(|&&j| j as usize != i));
+            offsets.push(nbrs.len());
+        }
+        let ahead = order_pattern(l.n, &offsets, &nbrs).unwrap();
+        let (given, w3) = run(Ordering::Given(ahead));
+        assert!(w3.is_empty(), "{w3:?}");
+        assert_eq!(given, nd);
+        // one for another pattern (a smaller grid's) is not used: the matrix's own
+        // ordering, the same pairs, and a warning
+        let other = grid8(39);
+        let wrong = order_pattern(other.n, &other.offsets, &other.cols).unwrap();
+        let (fallback, w4) = run(Ordering::Given(wrong));
+        assert_eq!(fallback, nd);
+        assert_eq!(w4.len(), 1, "{w4:?}");
     }
 }

@@ -152,7 +152,8 @@ impl Stage {
             // 3: from 200k rows a nested-dissection ordering (METIS) instead of AMD
             // (rounding-level differences there; smaller matrices unchanged)
             // 4: from 200k rows Lanczos block size 2 instead of 4 (same)
-            Stage::Spectra => 4,
+            // 5: from 200k rows the factor's supernodes unrelaxed (same)
+            Stage::Spectra => 5,
             // 3: per-vertex fields only (v2 also cast the per-face rays; now sdf_faces)
             Stage::Sdf => 3,
             Stage::SdfFaces => 1,
