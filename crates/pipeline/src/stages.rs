@@ -10,7 +10,9 @@
 //! [`Stage::upstream`] is the graph, [`Stage::reads`] the parameters of each stage, and
 //! [`Run`] resolves a request: it computes a target stage and whatever it needs upstream
 //! (through the [`Cache`]), except the stages whose artifacts were given; in order, or
-//! with an exclusive cache ([`Cache::exclusive`]) the SDF beside the spectral chain. `segment`, `run`,
+//! with an exclusive cache ([`Cache::exclusive`]) the SDF beside the spectral chain, and
+//! on a large mesh the eigensolver's fill-reducing ordering beside curvature -> affinity
+//! (`Run::ensure_beside_ordering`; reported as `ordering`). `segment`, `run`,
 //! `psb`, `status` and every stage subcommand go through it. The stage crates themselves
 //! are pure functions and know nothing of artifacts or caches.
 
@@ -684,6 +686,75 @@ impl<'a> Run<'a> {
         }
     }
 
+    /// Whether the spectra stage's fill-reducing ordering is to be computed ahead, beside
+    /// the curvature and affinity stages ([`Run::ensure_beside_ordering`]): one run at a
+    /// time on an exclusive cache, a mesh large enough for the nested-dissection ordering
+    /// ([`affinity_spectra::NESTED_DISSECTION_FROM_ROWS`] vertices), the affinity not in
+    /// memory, and the chain about to be computed, not read back: no cache directory, or
+    /// no cached curvature (the chain's first stage; its key needs only the mesh). When
+    /// the curvature is cached the chain runs in order, so that a run whose eigenpairs
+    /// are cached never spends the ordering's time.
+    fn orders_ahead(&self, missing: &[Stage]) -> bool {
+        self.cache.exclusive
+            && !self.cache.dry
+            && self.mesh.mesh.n_vertices() >= affinity_spectra::NESTED_DISSECTION_FROM_ROWS
+            && missing.contains(&Stage::Affinity)
+            && self.artifact(Stage::Curvature).is_none()
+            && !self.cache.contains(&curvature_key(self.mesh))
+    }
+
+    /// The upstream stages `ups` of the spectra stage, with the fill-reducing ordering of
+    /// its factorisation ([`affinity_spectra::fill_reducing_ordering`], METIS on one
+    /// thread) computed beside them on rayon's pool from the mesh's vertex graph (the
+    /// affinity matrix's off-diagonal pattern). The eigensolver checks that the ordering
+    /// is for its matrix's pattern and then gives the eigenpairs it gives without it, bit
+    /// for bit; this only moves the ordering's time off the chain. 1.77M vertices,
+    /// spectral `segment`, alternating runs (2026-12-23): wall 65.2 / 68.5 -> 60.1 / 59.1 s,
+    /// the spectra stage 31.2 / 31.2 -> 17.4 / 17.4 s, the same `.seg`. The graph is built
+    /// for the ordering and dropped (the solve builds its own after the eigensolver), and
+    /// the memory METIS freed on the pool thread is handed back to the system
+    /// ([`release_freed_memory`]), so the eigensolver's peak does not grow (1.73 -> 1.69
+    /// GB in the same runs). `None` when the ordering fails: the eigensolver then orders
+    /// the matrix itself and reports the problem.
+    fn ensure_beside_ordering(
+        &mut self,
+        ups: &[Stage],
+    ) -> Result<Option<affinity_spectra::FillOrdering>> {
+        let m = self.mesh;
+        let (side, rest) = rayon::join(
+            || {
+                let t = Instant::now();
+                let g = VertexGraph::new(&m.mesh);
+                let o = affinity_spectra::fill_reducing_ordering(&g);
+                (o, t.elapsed().as_secs_f64())
+            },
+            || -> Result<()> {
+                for u in ups {
+                    self.ensure(*u)?;
+                }
+                Ok(())
+            },
+        );
+        release_freed_memory();
+        rest?;
+        let (o, seconds) = side;
+        // reported like a stage (`-v`, the timings), so that its time is not hidden in
+        // the gap between the affinity and the spectra lines
+        if let Some(f) = self.on_stage {
+            f(&StageDone {
+                mesh: &m.source,
+                stage: "ordering",
+                seconds,
+                cached: false,
+            });
+        }
+        self.timings.push(Timing {
+            stage: "ordering".into(),
+            seconds,
+        });
+        Ok(o.ok().flatten())
+    }
+
     fn ensure(&mut self, stage: Stage) -> Result<()> {
         if self.artifact(stage).is_some() {
             return Ok(());
@@ -694,8 +765,11 @@ impl<'a> Run<'a> {
             .copied()
             .filter(|u| self.artifact(*u).is_none())
             .collect();
+        let mut ordering = None;
         if self.cache.exclusive && missing.len() >= 2 && missing.contains(&Stage::Sdf) {
             self.ensure_beside_sdf(&missing)?;
+        } else if stage == Stage::Spectra && self.orders_ahead(&missing) {
+            ordering = self.ensure_beside_ordering(&ups)?;
         } else {
             for u in ups {
                 self.ensure(u)?;
@@ -713,7 +787,7 @@ impl<'a> Run<'a> {
                 // out of its map while the eigensolver holds its arrays (no copy of the
                 // matrix), back in afterwards
                 let (given, mut aff) = self.take(Stage::Affinity)?;
-                let r = spectra(c, m, &mut aff, p.eigs());
+                let r = spectra(c, m, &mut aff, p.eigs(), ordering);
                 if given {
                     self.given.insert(Stage::Affinity, aff);
                 } else {
@@ -800,9 +874,26 @@ fn field<'a>(a: &'a Artifact, m: &MeshInput, stage: &'static str) -> Result<&'a 
 }
 
 /// Stage `curvature`: per-vertex signed mean curvature H (1 / mesh units).
+/// Returns the heap memory freed so far to the operating system where the allocator
+/// keeps it (glibc's `malloc_trim`; a no-op elsewhere). glibc keeps what a thread freed in
+/// that thread's arena: after METIS's workspace was freed on a pool thread, the
+/// eigensolver's factor and basis came on top of it (1.77M vertices: peak 1.84 GB
+/// without the trim, 1.69 GB with it).
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only returns free pages of the allocator's arenas to the
+    // system; it is thread-safe and touches no live allocation.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
+fn curvature_key(m: &MeshInput) -> StageKey {
+    key(Stage::Curvature, json!({}), vec![m.digest.clone()])
+}
+
 fn curvature(cache: &Cache, m: &MeshInput) -> Result<(Artifact, bool)> {
-    let key = key(Stage::Curvature, json!({}), vec![m.digest.clone()]);
-    cache.get_or_compute(key, || {
+    cache.get_or_compute(curvature_key(m), || {
         let h = curvature::mean_curvature(&m.mesh);
         Ok((
             Payload::Field(Field::from_channels(Domain::Vertex, vec!["H".into()], &[h])),
@@ -834,8 +925,16 @@ fn affinity(cache: &Cache, m: &MeshInput, h: &Artifact, sigma: f64) -> Result<(A
     })
 }
 
-/// Stage `spectra`: the `k` smallest non-trivial eigenpairs, vectors scaled to [-1, 1].
-fn spectra(cache: &Cache, m: &MeshInput, l: &mut Artifact, k: usize) -> Result<(Artifact, bool)> {
+/// Stage `spectra`: the `k` smallest non-trivial eigenpairs, vectors scaled to [-1, 1];
+/// `ordering`: the factorisation's fill-reducing ordering when computed ahead (the same
+/// eigenpairs, see [`affinity_spectra::smallest_eigenpairs_ordered`]).
+fn spectra(
+    cache: &Cache,
+    m: &MeshInput,
+    l: &mut Artifact,
+    k: usize,
+    ordering: Option<affinity_spectra::FillOrdering>,
+) -> Result<(Artifact, bool)> {
     let key = key(
         Stage::Spectra,
         json!({ "k": k }),
@@ -860,7 +959,7 @@ fn spectra(cache: &Cache, m: &MeshInput, l: &mut Artifact, k: usize) -> Result<(
             take(&mut s.vals),
         )
         .map_err(|e| Error::stage(&m.source, "spectra", e))?;
-        let e = affinity_spectra::smallest_eigenpairs(&mat, k);
+        let e = affinity_spectra::smallest_eigenpairs_ordered(&mat, k, ordering);
         (s.offsets, s.cols, s.vals) = (mat.offsets, mat.cols, mat.vals);
         let e = e.map_err(|e| Error::stage(&m.source, "spectra", format!("eigenpairs: {e}")))?;
         Ok((
@@ -1462,6 +1561,39 @@ mod tests {
                 stage.name()
             );
         }
+    }
+
+    #[test]
+    fn the_ordering_beside_the_chain_gives_the_sequential_eigenpairs() {
+        // a mesh large enough for the nested-dissection ordering: with an exclusive cache
+        // and nothing cached, the ordering is computed beside curvature -> affinity and
+        // handed to the eigensolver; the eigenpairs are those of the run in order, whose
+        // eigensolver orders the matrix itself
+        let mesh = curvature::shapes::torus(3.0, 1.0, 500, 401).unwrap();
+        assert!(mesh.n_vertices() >= affinity_spectra::NESTED_DISSECTION_FROM_ROWS);
+        let m = MeshInput::new("torus", "torus", mesh);
+        let p = Params {
+            feature: Feature::Spectral,
+            ..Params::default()
+        };
+        let dir = std::env::temp_dir().join(format!("smcmr-ordering-{}", std::process::id()));
+        let mut cache = Cache::new(Some(&dir)).unwrap();
+        cache.exclusive = true;
+        let timed = |run: &Run| run.timings().iter().any(|t| t.stage == "ordering");
+        let mut ahead = Run::new(&cache, &m, &p, 4);
+        let eig = ahead.get(Stage::Spectra).unwrap().clone();
+        assert!(timed(&ahead), "the ordering was not computed ahead");
+        let meta = SpectraMeta::of(&eig).unwrap();
+        assert!(meta.warnings.is_empty(), "{:?}", meta.warnings);
+        let plain = Cache::new(None).unwrap();
+        let mut in_order = Run::new(&plain, &m, &p, 4);
+        assert_eq!(in_order.get(Stage::Spectra).unwrap(), &eig);
+        assert!(!timed(&in_order));
+        // the chain cached: read back in order, no ordering spent
+        let mut again = Run::new(&cache, &m, &p, 4);
+        assert_eq!(again.get(Stage::Spectra).unwrap(), &eig);
+        assert!(!timed(&again));
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
