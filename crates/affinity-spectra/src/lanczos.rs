@@ -1325,7 +1325,6 @@ fn block_lanczos(
     let cap = m + b;
     let mut v = vec![0.0f64; n * cap]; // basis, column-major
     let mut t = Mat::<f64>::zeros(cap, cap); // T = V^T OP V
-    let mut w = vec![0.0f64; n * b]; // work block
     let mut h = Mat::<f64>::zeros(cap, b);
     let mut h2 = Mat::<f64>::zeros(cap, b);
     let mut rng = SplitMix(opts.seed);
@@ -1333,6 +1332,7 @@ fn block_lanczos(
 
     // start block: random, orthonormal, orthogonal to the constants
     {
+        let w = &mut v[..n * b];
         for x in w.iter_mut() {
             *x = rng.next_f64();
         }
@@ -1340,8 +1340,7 @@ fn block_lanczos(
             consts.project(&mut w[c * n..(c + 1) * n]);
         }
         let mut r = vec![0.0; b * b];
-        orthonormalize_block(&v[..0], &mut w, b, &mut r, consts, &mut rng);
-        v[..n * b].copy_from_slice(&w);
+        orthonormalize_block(&[], w, b, &mut r, consts, &mut rng);
     }
     let mut k = 0usize; // processed columns
     let mut restarts = 0usize;
@@ -1349,18 +1348,22 @@ fn block_lanczos(
         // expand: process the pending block at columns k..k+b
         while k + 2 * b <= cap {
             let j = k + b; // columns in the basis
-            w.copy_from_slice(&v[k * n..j * n]);
-            llt.solve(&mut w, b, par);
+            // the new block is formed in place, in the basis's next b columns (free until
+            // then): no separate work block (28 MB at 1.77M rows, 2 columns)
+            let (vh, vt) = v.split_at_mut(j * n);
+            let w = &mut vt[..b * n];
+            w.copy_from_slice(&vh[k * n..]);
+            llt.solve(w, b, par);
             n_solves += b;
             for c in 0..b {
                 consts.project(&mut w[c * n..(c + 1) * n]);
             }
             // two passes of block classical Gram-Schmidt against V[:, 0..j]
             {
-                let vj = MatRef::from_column_major_slice(&v[..j * n], n, j);
+                let vj = MatRef::from_column_major_slice(vh, n, j);
                 let mut hj = h.as_mut().subrows_mut(0, j);
                 let mut h2j = h2.as_mut().subrows_mut(0, j);
-                let mut wm = MatMut::from_column_major_slice_mut(&mut w, n, b);
+                let mut wm = MatMut::from_column_major_slice_mut(&mut *w, n, b);
                 matmul(
                     hj.rb_mut(),
                     Accum::Replace,
@@ -1401,8 +1404,7 @@ fn block_lanczos(
                 }
             }
             let mut r = vec![0.0; b * b];
-            orthonormalize_block(&v[..j * n], &mut w, b, &mut r, consts, &mut rng);
-            v[j * n..(j + b) * n].copy_from_slice(&w);
+            orthonormalize_block(vh, w, b, &mut r, consts, &mut rng);
             for c in 0..b {
                 for c2 in 0..b {
                     // W = Q R: OP x_c has component r[c2, c] along q_c2
