@@ -1347,7 +1347,8 @@ fn block_lanczos(
     loop {
         // expand: process the pending block at columns k..k+b
         while k + 2 * b <= cap {
-            let j = k + b; // columns in the basis
+            // columns in the basis
+            let j = k + b;
             // the new block is formed in place, in the basis's next b columns (free until
             // then): no separate work block (28 MB at 1.77M rows, 2 columns)
             let (vh, vt) = v.split_at_mut(j * n);
