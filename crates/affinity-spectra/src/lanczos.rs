@@ -441,7 +441,7 @@ struct Factor {
     /// faer's symbolic factorisation and solve workspace, kept only when [`Factor::solve`]
     /// goes through faer's solve (block sizes outside `2..=8`, or no own layout): the own
     /// kernels below hold copies of what they read, and at 1.77M rows faer's structure
-    /// and workspace were 0.13 GB of the eigensolver's peak.
+    /// and workspace were 0.13 GB of the heap at the eigensolver's peak (heaptrack).
     faer: Option<(SymbolicCholesky<u32>, MemBuffer)>,
     /// Supernodal layout copied out of the symbolic factorisation for [`Factor::solve`]'s
     /// own kernel, `None` when faer chose the simplicial factorisation.

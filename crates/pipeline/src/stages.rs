@@ -713,8 +713,8 @@ impl<'a> Run<'a> {
     /// the spectra stage 31.2 / 31.2 -> 17.4 / 17.4 s, the same `.seg`. The graph is built
     /// for the ordering and dropped (the solve builds its own after the eigensolver), and
     /// the memory METIS freed on the pool thread is handed back to the system
-    /// ([`release_freed_memory`]), so the eigensolver's peak does not grow (1.73 -> 1.69
-    /// GB in the same runs). `None` when the ordering fails: the eigensolver then orders
+    /// ([`release_freed_memory`]), so the eigensolver's peak does not grow (1,728,092 ->
+    /// 1,693,228 KiB of RSS in the same runs). `None` when the ordering fails: the eigensolver then orders
     /// the matrix itself and reports the problem.
     fn ensure_beside_ordering(
         &mut self,
@@ -873,12 +873,11 @@ fn field<'a>(a: &'a Artifact, m: &MeshInput, stage: &'static str) -> Result<&'a 
     }
 }
 
-/// Stage `curvature`: per-vertex signed mean curvature H (1 / mesh units).
 /// Returns the heap memory freed so far to the operating system where the allocator
 /// keeps it (glibc's `malloc_trim`; a no-op elsewhere). glibc keeps what a thread freed in
 /// that thread's arena: after METIS's workspace was freed on a pool thread, the
-/// eigensolver's factor and basis came on top of it (1.77M vertices: peak 1.84 GB
-/// without the trim, 1.69 GB with it).
+/// eigensolver's factor and basis came on top of it (1.77M vertices, spectral `segment`:
+/// peak RSS 1,839,064 KiB without the trim, 1,693,228 KiB with it).
 fn release_freed_memory() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: malloc_trim only returns free pages of the allocator's arenas to the
@@ -892,6 +891,7 @@ fn curvature_key(m: &MeshInput) -> StageKey {
     key(Stage::Curvature, json!({}), vec![m.digest.clone()])
 }
 
+/// Stage `curvature`: per-vertex signed mean curvature H (1 / mesh units).
 fn curvature(cache: &Cache, m: &MeshInput) -> Result<(Artifact, bool)> {
     cache.get_or_compute(curvature_key(m), || {
         let h = curvature::mean_curvature(&m.mesh);
