@@ -1649,6 +1649,19 @@ mod tests {
             .sqrt()
     }
 
+    /// A forced-supernodal, sequential, AMD-ordered factor for `b` right-hand sides.
+    fn supernodal_factor(a: &SparseColMat<u32, f64>, b: usize) -> Factor {
+        Factor::new(
+            a,
+            b,
+            SupernodalThreshold::FORCE_SUPERNODAL,
+            None,
+            Par::Seq,
+            false,
+        )
+        .unwrap()
+    }
+
     #[test]
     fn interleaved_supernodal_solve_matches_the_matrix() {
         let l = grid8(40);
@@ -1656,15 +1669,7 @@ mod tests {
         let s = 1e-3;
         let a = shifted_lower(&l, s).unwrap();
         for b in [1, 2, 3, 4, 5, 8, 9] {
-            let mut f = Factor::new(
-                &a,
-                b,
-                SupernodalThreshold::FORCE_SUPERNODAL,
-                None,
-                Par::Seq,
-                false,
-            )
-            .unwrap();
+            let mut f = supernodal_factor(&a, b);
             assert_eq!(f.supernodes.is_some(), (2..=8).contains(&b));
             assert_eq!(f.faer.is_some(), !(2..=8).contains(&b));
             let mut rng = SplitMix(b as u64);
@@ -1704,15 +1709,7 @@ mod tests {
         let n = l.n;
         let s = 1e-3;
         let a = shifted_lower(&l, s).unwrap();
-        let f = Factor::new(
-            &a,
-            4,
-            SupernodalThreshold::FORCE_SUPERNODAL,
-            None,
-            Par::Seq,
-            false,
-        )
-        .unwrap();
+        let f = supernodal_factor(&a, 4);
         let mut sn = f.supernodes.unwrap();
         assert!(sn.split.is_none(), "a sequential factor is not split");
         sn.split = TreeSplit::new(&sn.begin, &sn.row_ptr, &sn.val_ptr, &sn.rows, 8);
