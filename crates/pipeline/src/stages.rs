@@ -165,7 +165,10 @@ impl Stage {
             // 4: from 200k vertices the separate mode's channel groups one after the other,
             // each CG step on every core, lagged coefficients stored in single precision
             // (same; 1.77M vertices, 8 channels: solve peak 2.55 -> 1.49 GB)
-            Stage::Solve => 4,
+            // 5: below 200k vertices the separate mode's CG in single precision, eight
+            // channels per vector (rounding-level differences on every mesh; spectral
+            // 1-RI / HD on the benchmark 0.1973 / 0.1909 -> 0.1968 / 0.1907)
+            Stage::Solve => 5,
             // 2: from 200k vertices k-means restarts on a subsample, then one full Lloyd
             // (a different local optimum there; smaller meshes unchanged)
             Stage::Cluster => 2,

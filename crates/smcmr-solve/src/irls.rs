@@ -2,6 +2,7 @@
 //! 4.12 with `z = f`) with inexact conjugate-gradient inner solves.
 
 use crate::block_cg::{pcg_block, Coefs};
+use crate::block_cg8::{pcg_block8, LANES};
 use crate::cg::pcg;
 use crate::diffusivity::{lagged_b_into, Scratch};
 use crate::energy::energy_of;
@@ -76,12 +77,28 @@ fn record(
     Ok(rc)
 }
 
+/// The arithmetic of [`run_batch`]'s sequential path (`par = false`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Precision {
+    /// [`pcg_block`] in `f64`, channel by channel the bits of [`run`].
+    Double,
+    /// [`pcg_block8`]: eight `f32` lanes with `f64` inner products, the iterates of
+    /// `Double` to the CG's rounding sensitivity.
+    Single,
+}
+
 /// [`run`] for several channels at once (the separate mode: each channel its own model,
 /// coefficients and stop), with the inner CG solves of every outer iteration advanced
-/// together by [`pcg_block`] on per-channel coefficients. Channel by channel the result,
-/// the log and every bit are those of [`run`] (tested): only the memory layout differs
-/// (the channels' vectors interleaved vertex-major, their coefficients edge-major), which
-/// lets one pass over the graph serve every channel in SIMD lanes.
+/// together on per-channel coefficients. With [`Precision::Double`] the CG is
+/// [`pcg_block`] and, channel by channel, the result, the log and every bit are those of
+/// [`run`] (tested): only the memory layout differs (the channels' vectors interleaved
+/// vertex-major, their coefficients edge-major), which lets one pass over the graph serve
+/// every channel in SIMD lanes. With [`Precision::Single`] (what [`crate::solve()`] uses
+/// below 200k vertices; at most [`LANES`] channels) it is [`pcg_block8`]: the
+/// coefficients, data and iterates rounded to `f32` as they are packed, eight lanes
+/// whatever the channel count, the result that of `Double` to the early-stopped CG's
+/// rounding sensitivity (tested). On the benchmark's 304 meshes: spectral 1-RI / HD
+/// 0.1973 / 0.1909 -> 0.1968 / 0.1907, and a quarter less CPU for the whole mode.
 ///
 /// `par` (one large mesh, from [`crate::block_cg::PAR_FROM_VERTICES`]): the coefficients,
 /// the CG steps and the per-channel bookkeeping run on every core (the CG's sums over
@@ -90,8 +107,8 @@ fn record(
 /// 20 instead of 36 bytes per entry. The CG then solves the system with rounded
 /// coefficients (relative change <= 6e-8 per entry, still symmetric and diagonally
 /// dominant); the result is that of `par = false` to within the CG's rounding
-/// sensitivity (tested), not bit for bit. A single channel keeps [`run`] (whose CG is
-/// chunk-parallel from the same size).
+/// sensitivity (tested), not bit for bit; `precision` is ignored there. A single channel
+/// keeps [`run`] (whose CG is chunk-parallel from the same size).
 ///
 /// # Errors
 /// As [`run`], for the first channel whose iterate becomes non-finite.
@@ -101,6 +118,7 @@ pub(crate) fn run_batch(
     outer: usize,
     cg_max: usize,
     par: bool,
+    precision: Precision,
 ) -> Result<Vec<(Vec<f64>, ChannelLog)>, Error> {
     let Some(m0) = ms.first() else {
         return Ok(Vec::new());
@@ -123,6 +141,8 @@ pub(crate) fn run_batch(
     let mut active: Vec<usize> = (0..ms.len()).collect();
     let (mut a, mut xb, mut fb) = (Vec::new(), Vec::new(), Vec::new());
     let mut a32: Vec<f32> = Vec::new();
+    let (mut a8, mut x8, mut f8): (Vec<f32>, Vec<f32>, Vec<f32>) =
+        (Vec::new(), Vec::new(), Vec::new());
     for k in 0..outer {
         if active.is_empty() {
             break;
@@ -131,8 +151,11 @@ pub(crate) fn run_batch(
         // data and coefficients stays zero and is stopped at once); not on one large
         // mesh's path, whose passes are memory-bound: there a padded lane is a quarter
         // more stream (1.77M vertices, solve stage 20.7 / 22.4 -> 23.1 / 24.3 s padded)
+        let single = !par && precision == Precision::Single;
         let d = if par {
             active.len()
+        } else if single {
+            LANES
         } else {
             lanes_for(active.len())
         };
@@ -141,42 +164,67 @@ pub(crate) fn run_batch(
             a.clear();
             xb.clear();
             fb.clear();
+            a8.clear();
+            x8.clear();
+            f8.clear();
         }
         if par {
             a32.resize(ne * d, 0.0);
+        } else if single {
+            a8.resize(ne * d, 0.0);
+            x8.resize(n * d, 0.0);
+            f8.resize(n * d, 0.0);
         } else {
             a.resize(ne * d, 0.0);
         }
-        xb.resize(n * d, 0.0);
-        fb.resize(n * d, 0.0);
+        if !single {
+            xb.resize(n * d, 0.0);
+            fb.resize(n * d, 0.0);
+        }
         if par {
             block_coefficients_par(ms, &active, d, &u, &mut a32, &mut xb, &mut fb);
         } else {
             for (slot, &c) in active.iter().enumerate() {
                 s.coefficients_at(&ms[c], &u[c]);
-                for (e, &ae) in s.a.iter().enumerate() {
-                    a[e * d + slot] = ae;
-                }
-                for l in 0..n {
-                    xb[l * d + slot] = u[c][l];
-                    fb[l * d + slot] = ms[c].f[l];
+                if single {
+                    // rounded to f32 as they are packed
+                    for (e, &ae) in s.a.iter().enumerate() {
+                        a8[e * d + slot] = ae as f32;
+                    }
+                    for l in 0..n {
+                        x8[l * d + slot] = u[c][l] as f32;
+                        f8[l * d + slot] = ms[c].f[l] as f32;
+                    }
+                } else {
+                    for (e, &ae) in s.a.iter().enumerate() {
+                        a[e * d + slot] = ae;
+                    }
+                    for l in 0..n {
+                        xb[l * d + slot] = u[c][l];
+                        fb[l * d + slot] = ms[c].f[l];
+                    }
                 }
             }
         }
-        let st = pcg_block(
-            graph,
-            if par {
-                Coefs::PerChannelF32(&a32)
-            } else {
-                Coefs::PerChannel(&a)
-            },
-            &fb,
-            &mut xb,
-            d,
-            cg_max,
-            params.cg_tol,
-            par,
-        );
+        let st = if single {
+            // the benchmark's path: eight f32 lanes (see crate::block_cg8)
+            pcg_block8(graph, &a8, &f8, &mut x8, cg_max, params.cg_tol)
+        } else {
+            pcg_block(
+                graph,
+                if par {
+                    Coefs::PerChannelF32(&a32)
+                } else {
+                    Coefs::PerChannel(&a)
+                },
+                &fb,
+                &mut xb,
+                d,
+                cg_max,
+                params.cg_tol,
+                par,
+            )
+        };
         let mut still = Vec::with_capacity(active.len());
         if par {
             // each active channel on its own thread: unpack, relative change, energy
@@ -211,8 +259,14 @@ pub(crate) fn run_batch(
         } else {
             for (slot, &c) in active.iter().enumerate() {
                 prev.copy_from_slice(&u[c]);
-                for l in 0..n {
-                    u[c][l] = xb[l * d + slot];
+                if single {
+                    for l in 0..n {
+                        u[c][l] = f64::from(x8[l * d + slot]);
+                    }
+                } else {
+                    for l in 0..n {
+                        u[c][l] = xb[l * d + slot];
+                    }
                 }
                 let (steps, cg_rel) = (st.steps[slot], st.rel_residual[slot]);
                 let rc = record(
@@ -232,7 +286,7 @@ pub(crate) fn run_batch(
         }
         active = still;
     }
-    drop((a, a32, xb, fb));
+    drop((a, a32, xb, fb, a8, x8, f8));
     Ok(ms
         .iter()
         .zip(u)
@@ -360,7 +414,8 @@ mod tests {
                 .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
                 .collect();
             for (outer, cg_max) in [(1, 5), (3, 100), (6, 40)] {
-                let batch = run_batch(&ms, &params, outer, cg_max, false).unwrap();
+                let batch =
+                    run_batch(&ms, &params, outer, cg_max, false, Precision::Double).unwrap();
                 if outer == 6 {
                     // the case this test is for: channels leave the batch at different times
                     let its: Vec<usize> = batch.iter().map(|(_, l)| l.iterations).collect();
@@ -410,8 +465,8 @@ mod tests {
             .iter()
             .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
             .collect();
-        let seq = run_batch(&ms, &params, 3, 100, false).unwrap();
-        let par = run_batch(&ms, &params, 3, 100, true).unwrap();
+        let seq = run_batch(&ms, &params, 3, 100, false, Precision::Double).unwrap();
+        let par = run_batch(&ms, &params, 3, 100, true, Precision::Double).unwrap();
         for (c, ((us, ls), (up, lp))) in seq.iter().zip(&par).enumerate() {
             assert_eq!(ls.iterations, lp.iterations, "channel {c}");
             assert_eq!(ls.inner, lp.inner, "channel {c}");
@@ -428,6 +483,70 @@ mod tests {
                 assert!(
                     (es - ep).abs() <= 1e-6 * es.abs(),
                     "channel {c}: J {es} vs {ep}"
+                );
+            }
+        }
+    }
+
+    /// The benchmark's path (`Precision::Single`, eight f32 lanes) gives the double-
+    /// precision batch's result to within the early-stopped CG's rounding sensitivity
+    /// (measured: `u` to 6.1e-4 of its range, `J` to 1.2e-5, most channels 3e-7; a wrong
+    /// lane, slot or coefficient would be O(1)), with the same iteration counts, `J`
+    /// decreasing at every outer iteration (the majorise-minimise property survives the
+    /// rounding); the lanes beyond the group's channels are padding and do not leak into
+    /// them (5 channels).
+    #[test]
+    fn single_precision_batch_tracks_the_double_batch() {
+        let mesh = curvature::shapes::icosphere(1.0, 4).unwrap();
+        let g = mesh_io::VertexGraph::new(&mesh);
+        let n = mesh.n_vertices();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let pos = mesh.vertices.clone();
+        for d in [5usize, 8] {
+            let f: Vec<Vec<f64>> = (0..d)
+                .map(|c| {
+                    (0..n)
+                        .map(|l| {
+                            let s = if pos[l][c % 3] > 0.15 * c as f64 - 0.4 {
+                                1.0
+                            } else {
+                                -1.0
+                            };
+                            s + 0.2 * rng.gen_range(-1.0..1.0)
+                        })
+                        .collect()
+                })
+                .collect();
+            let params = SolveParams::default();
+            let w = crate::weights::edge_weights_unchecked(&g, &f, params.sigma);
+            let ms: Vec<Model<'_>> = f
+                .iter()
+                .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
+                .collect();
+            let dbl = run_batch(&ms, &params, 3, 100, false, Precision::Double).unwrap();
+            let sgl = run_batch(&ms, &params, 3, 100, false, Precision::Single).unwrap();
+            for (c, ((ud, ld), (us, ls))) in dbl.iter().zip(&sgl).enumerate() {
+                assert_eq!(ld.iterations, ls.iterations, "d {d}, channel {c}");
+                let range = ud.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let diff = ud
+                    .iter()
+                    .zip(us)
+                    .fold(0.0f64, |m, (p, q)| m.max((p - q).abs()));
+                assert!(diff > 0.0, "d {d}, channel {c}: the f32 path did not run");
+                assert!(
+                    diff <= 3e-3 * range,
+                    "d {d}, channel {c}: {diff:e} of {range:e}"
+                );
+                for (ed, es) in ld.energy.iter().zip(&ls.energy) {
+                    assert!(
+                        (ed - es).abs() <= 5e-5 * ed.abs(),
+                        "d {d}, channel {c}: J {ed} vs {es}"
+                    );
+                }
+                assert!(
+                    ls.energy.windows(2).all(|j| j[1] < j[0]),
+                    "d {d}, channel {c}: J {:?}",
+                    ls.energy
                 );
             }
         }

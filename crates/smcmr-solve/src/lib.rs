@@ -31,6 +31,7 @@
 
 mod bfs_order;
 mod block_cg;
+mod block_cg8;
 mod cg;
 mod diffusivity;
 pub mod energy;

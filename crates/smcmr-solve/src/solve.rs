@@ -2,7 +2,9 @@
 
 use crate::bfs_order::{bfs_order, permute_graph, unpermute_entries, unpermute_vertices};
 use crate::block_cg::PAR_FROM_VERTICES;
+use crate::block_cg8::LANES;
 use crate::graph_check::check_graph;
+use crate::irls::Precision;
 use crate::model::{check_beta_factor, Model};
 use crate::weights::{check_field, edge_weights_unchecked};
 use crate::{exact, irls, joint_solve, pfb, Coupling, Error, Scheme, SolveParams};
@@ -200,13 +202,16 @@ fn solve_valid(
     Ok(Solution { u, log, weights: w })
 }
 
-/// Channel groups of [`solve`]'s separate IRLS: up to this many channels share one
-/// batched CG (4 doubles fill an AVX2 register); the groups run in parallel.
+/// Channel groups of [`solve`]'s separate IRLS on one large mesh (from
+/// [`PAR_FROM_VERTICES`]): up to this many channels share one batched `f64` CG (4 doubles
+/// fill an AVX2 register), the groups one after the other, each on every core.
 const IRLS_GROUP: usize = 4;
 
 /// The separate mode's IRLS: flat channels are returned as they are, the others go in
-/// groups of [`IRLS_GROUP`] through [`irls::run_batch`] (bit for bit the per-channel
-/// [`irls::run`]), the groups in parallel.
+/// groups through [`irls::run_batch`]. Below [`PAR_FROM_VERTICES`] vertices, groups of
+/// [`LANES`] (8) channels in single precision ([`crate::block_cg8`]: one AVX2 vector per
+/// vertex serves all eight spectral channels), the groups in parallel; from there, groups
+/// of [`IRLS_GROUP`] in double precision with `f32` coefficients, one after the other.
 fn solve_irls_batched(
     graph: &VertexGraph,
     w: Vec<f64>,
@@ -221,24 +226,26 @@ fn solve_irls_batched(
         .map(|fc| Model::new_unchecked(graph, &w, fc, beta_factor, params))
         .collect();
     let work: Vec<usize> = (0..ms.len()).filter(|&c| !ms[c].flat).collect();
+    let par = graph.n_vertices() >= PAR_FROM_VERTICES;
+    let group = if par { IRLS_GROUP } else { LANES };
     let groups: Vec<Vec<Model<'_>>> = work
-        .chunks(IRLS_GROUP)
+        .chunks(group)
         .map(|g| g.iter().map(|&c| ms[c]).collect())
         .collect();
     // one large mesh: the groups one after the other, each CG step on every core, the
     // coefficients in single precision (1.77M vertices, 8 channels: the solve command's
     // peak 2.55 -> 1.49 GB, its wall 24.1-24.5 -> 22.3-23.6 s, alternating runs); smaller
-    // meshes: the groups on the threads, each sequential (the benchmark's bits)
-    let par = graph.n_vertices() >= PAR_FROM_VERTICES;
+    // meshes: the groups on the threads, each sequential, eight f32 lanes (the benchmark:
+    // where the blocks stay in cache, the lanes per instruction are the cost)
     let solved: Vec<Vec<(Vec<f64>, ChannelLog)>> = if par {
         groups
             .iter()
-            .map(|g| irls::run_batch(g, params, outer, cg_max, true))
+            .map(|g| irls::run_batch(g, params, outer, cg_max, true, Precision::Double))
             .collect::<Result<_, Error>>()?
     } else {
         groups
             .par_iter()
-            .map(|g| irls::run_batch(g, params, outer, cg_max, false))
+            .map(|g| irls::run_batch(g, params, outer, cg_max, false, Precision::Single))
             .collect::<Result<_, Error>>()?
     };
     let mut solved = solved.into_iter().flatten();
@@ -286,7 +293,9 @@ mod tests {
 
     /// The large-mesh path (solve on a renumbering, number back) is the same solve: the
     /// same weights and iterations, and `u` equal to rounding, for the separate and the
-    /// coupled mode, with per-vertex factors.
+    /// coupled mode, with per-vertex factors. Rounding is `f32`'s in the separate mode
+    /// (below 200k vertices its CG runs in single precision, [`crate::block_cg8`]) and
+    /// `f64`'s in the coupled one.
     #[test]
     fn renumbered_solve_is_the_same_solve() {
         let mesh = curvature::shapes::icosphere(1.0, 3).unwrap();
@@ -312,13 +321,25 @@ mod tests {
                 for (la, lb) in a.log.iter().zip(&b.log) {
                     assert_eq!(la.iterations, lb.iterations);
                 }
-                for (ua, ub) in a.u.iter().zip(&b.u) {
-                    let scale = ua.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                for ((ua, ub), fc) in a.u.iter().zip(&b.u).zip(&f) {
                     let d = ua
                         .iter()
                         .zip(ub)
                         .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
-                    assert!(d <= 1e-8 * scale, "{coupling:?}: max difference {d:e}");
+                    // f32 rounds relative to the CG's vectors, whose scale is the data's
+                    // (|r| starts at |f - A u|), not the smoothed u's
+                    let scale = match coupling {
+                        Coupling::Separate => fc.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+                        Coupling::Joint => ua.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+                    };
+                    let tol = match coupling {
+                        Coupling::Separate => 1e-6,
+                        Coupling::Joint => 1e-8,
+                    };
+                    assert!(
+                        d <= tol * scale,
+                        "{coupling:?}: max difference {d:e} of {scale:e}"
+                    );
                 }
             }
         }
