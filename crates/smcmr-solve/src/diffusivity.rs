@@ -39,6 +39,13 @@ pub(crate) fn lagged_coefficients_into(
     a: &mut [f64],
 ) {
     local_variation_sq_into(m.graph, m.w, u, g);
+    lagged_coefficients_from_g(m, g, b, a);
+}
+
+/// [`lagged_coefficients_into`] from `g = |grad_w u|^2` already computed at `u` (as
+/// [`crate::energy::energy_of`] leaves it): the same values, one pass over the entries
+/// less.
+pub(crate) fn lagged_coefficients_from_g(m: &Model<'_>, g: &[f64], b: &mut [f64], a: &mut [f64]) {
     lagged_b_into(m, g, b);
     let off = &m.graph.offsets;
     let nb = &m.graph.neighbors;
@@ -71,6 +78,11 @@ impl Scratch {
     /// Fills `a` with the lagged coefficients at `u`.
     pub fn coefficients_at(&mut self, m: &Model<'_>, u: &[f64]) {
         lagged_coefficients_into(m, u, &mut self.g, &mut self.b, &mut self.a);
+    }
+
+    /// Fills `a` with the lagged coefficients at the `u` whose `|grad_w u|^2` is in `g`.
+    pub fn coefficients_from_g(&mut self, m: &Model<'_>) {
+        lagged_coefficients_from_g(m, &self.g, &mut self.b, &mut self.a);
     }
 }
 

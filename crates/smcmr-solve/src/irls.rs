@@ -35,7 +35,8 @@ pub(crate) fn run(
     let mut prev = u.clone();
     let mut log = ChannelLog::start(m.eps, energy_of(m, &u, &mut s.g));
     for k in 0..outer {
-        s.coefficients_at(m, &u);
+        // s.g holds |grad_w u|^2 at u: from the energy of u^0 = f, then from `record`'s
+        s.coefficients_from_g(m);
         prev.copy_from_slice(&u);
         let (steps, cg_rel) = pcg(m, &s.a, m.f, &mut u, cg_max, params.cg_tol);
         let rc = record(m, &u, &prev, &mut s.g, &mut log, k, steps, cg_rel)?;
@@ -133,14 +134,22 @@ pub(crate) fn run_batch(
     let mut s = Scratch::new(m0);
     let mut u: Vec<Vec<f64>> = ms.iter().map(|m| m.f.to_vec()).collect();
     let mut prev = vec![0.0; n];
+    // per channel |grad_w u|^2 at its current iterate, as the energy leaves it (the
+    // sequential path's coefficients start from it)
+    let mut gs: Vec<Vec<f64>> = vec![vec![0.0; n]; if par { 0 } else { ms.len() }];
     let mut logs: Vec<ChannelLog> = ms
         .iter()
         .zip(&u)
-        .map(|(m, uc)| ChannelLog::start(m.eps, energy_of(m, uc, &mut s.g)))
+        .enumerate()
+        .map(|(c, (m, uc))| {
+            let g = if par { &mut s.g } else { &mut gs[c] };
+            ChannelLog::start(m.eps, energy_of(m, uc, g))
+        })
         .collect();
     let mut active: Vec<usize> = (0..ms.len()).collect();
     let (mut a, mut xb, mut fb) = (Vec::new(), Vec::new(), Vec::new());
     let mut a32: Vec<f32> = Vec::new();
+    let mut bs: Vec<Vec<f64>> = Vec::new();
     let (mut a8, mut x8, mut f8): (Vec<f32>, Vec<f32>, Vec<f32>) =
         (Vec::new(), Vec::new(), Vec::new());
     for k in 0..outer {
@@ -184,18 +193,12 @@ pub(crate) fn run_batch(
         if par {
             block_coefficients_par(ms, &active, d, &u, &mut a32, &mut xb, &mut fb);
         } else {
-            for (slot, &c) in active.iter().enumerate() {
-                s.coefficients_at(&ms[c], &u[c]);
-                if single {
-                    // rounded to f32 as they are packed
-                    for (e, &ae) in s.a.iter().enumerate() {
-                        a8[e * d + slot] = ae as f32;
-                    }
-                    for l in 0..n {
-                        x8[l * d + slot] = u[c][l] as f32;
-                        f8[l * d + slot] = ms[c].f[l] as f32;
-                    }
-                } else {
+            if single {
+                block_coefficients8(ms, &active, &gs, &u, &mut bs, &mut a8, &mut x8, &mut f8);
+            } else {
+                for (slot, &c) in active.iter().enumerate() {
+                    s.g.copy_from_slice(&gs[c]);
+                    s.coefficients_from_g(&ms[c]);
                     for (e, &ae) in s.a.iter().enumerate() {
                         a[e * d + slot] = ae;
                     }
@@ -273,7 +276,7 @@ pub(crate) fn run_batch(
                     &ms[c],
                     &u[c],
                     &prev,
-                    &mut s.g,
+                    &mut gs[c],
                     &mut logs[c],
                     k,
                     steps,
@@ -306,6 +309,48 @@ fn lanes_for(c: usize) -> usize {
         c.div_ceil(4) * 4
     } else {
         c
+    }
+}
+
+/// The sequential single-precision path's packing: the lagged coefficients of the
+/// `active` channels from their `|grad_w u|^2` in `gs` into the edge-major block `a`
+/// (`a[e * LANES + slot]`), their iterates and data into `x` and `f`, all rounded to
+/// `f32`; one pass over the entries for every channel (`bs` is scratch). The same
+/// operations per value as [`crate::diffusivity::lagged_coefficients_from_g`], so the
+/// `f64` values before rounding are its bits.
+#[allow(clippy::too_many_arguments)]
+fn block_coefficients8(
+    ms: &[Model<'_>],
+    active: &[usize],
+    gs: &[Vec<f64>],
+    u: &[Vec<f64>],
+    bs: &mut Vec<Vec<f64>>,
+    a: &mut [f32],
+    x: &mut [f32],
+    f: &mut [f32],
+) {
+    let graph = ms[active[0]].graph;
+    let n = graph.n_vertices();
+    bs.resize(active.len(), Vec::new());
+    for (slot, &c) in active.iter().enumerate() {
+        bs[slot].resize(n, 0.0);
+        lagged_b_into(&ms[c], &gs[c], &mut bs[slot]);
+    }
+    let off = &graph.offsets;
+    let nb = &graph.neighbors;
+    for l in 0..n {
+        for e in off[l]..off[l + 1] {
+            let j = nb[e] as usize;
+            let ae = &mut a[e * LANES..e * LANES + active.len()];
+            for ((slot, &c), v) in active.iter().enumerate().zip(ae.iter_mut()) {
+                let (m, b) = (&ms[c], &bs[slot]);
+                *v = (m.w[e] * (m.alpha * (b[l] + b[j]) + m.beta * (m.c_at(l) + m.c_at(j)))) as f32;
+            }
+        }
+        for (slot, &c) in active.iter().enumerate() {
+            x[l * LANES + slot] = u[c][l] as f32;
+            f[l * LANES + slot] = ms[c].f[l] as f32;
+        }
     }
 }
 
