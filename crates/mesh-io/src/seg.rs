@@ -28,6 +28,15 @@ pub fn write(path: &Path, labels: &[u32]) -> Result<(), MeshError> {
 pub fn parse(file: &str, text: &[u8]) -> Result<Vec<u32>, MeshError> {
     let mut out = Vec::with_capacity(text.len() / 2);
     for (i, line) in text.split(|&b| b == b'\n').enumerate() {
+        // fast path, the same value as below: ASCII blanks around 1-9 ASCII digits
+        let t = line.trim_ascii();
+        if t.is_empty() && line.is_ascii() {
+            continue;
+        }
+        if (1..=9).contains(&t.len()) && t.iter().all(u8::is_ascii_digit) {
+            out.push(t.iter().fold(0u32, |v, &d| v * 10 + u32::from(d - b'0')));
+            continue;
+        }
         let s = std::str::from_utf8(line)
             .map_err(|_| MeshError::parse(file, Location::Line(i + 1), "not valid text"))?;
         let s = s.trim();
@@ -75,5 +84,13 @@ mod tests {
         assert_eq!(e, "a.seg: line 3: 'x' is not a non-negative integer label");
         assert!(super::parse("a.seg", b"\n\n").is_err());
         assert!(super::parse("a.seg", b"-1\n").is_err());
+        // the fast path (blanks around up to 9 digits) and the general one agree
+        assert_eq!(
+            super::parse("a.seg", b" 007\r\n\t12 \n\n+5\n4294967295\n123456789\n").unwrap(),
+            vec![7, 12, 5, u32::MAX, 123_456_789]
+        );
+        assert!(super::parse("a.seg", b"4294967296\n").is_err());
+        assert!(super::parse("a.seg", b"1 2\n").is_err());
+        assert!(super::parse("a.seg", b"\xff\n").is_err());
     }
 }
