@@ -6,10 +6,14 @@
 //! `beta`, residual and stop per channel), with the vectors `x, r, z, p, q`, the
 //! coefficients and the preconditioner stored and combined in `f32`, and every inner
 //! product (`p.q`, `r.z`, `|r|^2`, `|rhs|^2`) accumulated in `f64` in vertex order. The
-//! steps `rz / pq` and `rz_new / rz` are formed in `f64` and rounded to `f32`. Why: on the
-//! benchmark's meshes the blocks stay in cache and the matrix pass is bound by
-//! instructions, not memory; eight `f32` lanes do per neighbour the work that four `f64`
-//! lanes did for half the channels, so one pass serves all eight spectral channels.
+//! steps `rz / pq` and `rz_new / rz` are formed in `f64` and rounded to `f32`. Why: one
+//! pass over the graph serves all eight spectral channels where the `f64` CG needed two
+//! groups of four, with every vector and coefficient in half the bytes (one 32-byte
+//! neighbour gather and one 32-byte coefficient load per entry for eight channels). On the
+//! benchmark (76 meshes, spectral mode) that took a quarter of the CPU time of the whole
+//! mode. Tried and dropped: Jacobi as a symmetric scaling (`S A S`, no `z` and no
+//! preconditioner stream, one operation less per neighbour) measured no gain: the passes
+//! wait on their gathers and streams, not on arithmetic.
 //!
 //! Accuracy: `f32` carries a relative rounding of 6e-8 per operation. The IRLS runs a
 //! fixed cap of CG steps (100) far from the CG's own floor, so the iterates are the
