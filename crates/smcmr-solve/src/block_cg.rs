@@ -32,6 +32,25 @@ pub(crate) struct BlockCgStats {
     pub rhs_norm: Vec<f64>,
 }
 
+impl BlockCgStats {
+    /// The stats of a finished solve from its per-channel step counts, final residual
+    /// norms `|r_c|` and right-hand-side norms `|rhs_c|` (relative residual 0 for
+    /// `rhs_c = 0`).
+    pub fn from_norms(steps: Vec<usize>, residual: Vec<f64>, rhs_norm: Vec<f64>) -> Self {
+        let rel_residual = residual
+            .iter()
+            .zip(&rhs_norm)
+            .map(|(r, b)| if *b > 0.0 { r / b } else { 0.0 })
+            .collect();
+        BlockCgStats {
+            steps,
+            rel_residual,
+            residual,
+            rhs_norm,
+        }
+    }
+}
+
 /// The coefficients `a` of the `d` systems, aligned with `graph.neighbors`.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Coefs<'a> {
@@ -344,17 +363,7 @@ fn pcg_block_n<const D: usize, const SHARED: bool, T: Coef>(
             }
         }
     }
-    let rel_residual = rn
-        .iter()
-        .zip(&rhs_norm)
-        .map(|(r, b)| if *b > 0.0 { r / b } else { 0.0 })
-        .collect();
-    BlockCgStats {
-        steps,
-        rel_residual,
-        residual: rn,
-        rhs_norm,
-    }
+    BlockCgStats::from_norms(steps, rn, rhs_norm)
 }
 
 /// The signature shared by [`update`] and [`update_par`]: `x, r, z, p, q, inv_diag, step,

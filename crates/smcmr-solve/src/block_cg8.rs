@@ -116,17 +116,7 @@ pub(crate) fn pcg_block8(
             }
         }
     }
-    let rel_residual = rn
-        .iter()
-        .zip(&rhs_norm)
-        .map(|(r, b)| if *b > 0.0 { r / b } else { 0.0 })
-        .collect();
-    BlockCgStats {
-        steps: steps.to_vec(),
-        rel_residual,
-        residual: rn.to_vec(),
-        rhs_norm: rhs_norm.to_vec(),
-    }
+    BlockCgStats::from_norms(steps.to_vec(), rn.to_vec(), rhs_norm.to_vec())
 }
 
 /// `inv_diag[l * 8 + c] = 1 / (1 + sum_j a_c,lj)`, summed in `f32` in entry order.

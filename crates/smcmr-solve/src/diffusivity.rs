@@ -50,13 +50,18 @@ pub(crate) fn lagged_coefficients_from_g(m: &Model<'_>, g: &[f64], b: &mut [f64]
     let off = &m.graph.offsets;
     let nb = &m.graph.neighbors;
     for l in 0..m.n() {
-        let bl = b[l];
-        let cl = m.c_at(l);
         for e in off[l]..off[l + 1] {
-            let j = nb[e] as usize;
-            a[e] = m.w[e] * (m.alpha * (bl + b[j]) + m.beta * (cl + m.c_at(j)));
+            a[e] = lagged_coefficient(m, b, e, l, nb[e] as usize);
         }
     }
+}
+
+/// One lagged coefficient `a_lj = w_lj (alpha (b_l + b_j) + beta (c_l + c_j))` of entry
+/// `e = (l, j)`, from the `b` of [`lagged_b_into`]: the one formula every packing of the
+/// coefficients evaluates, so that they all give its bits.
+#[inline(always)]
+pub(crate) fn lagged_coefficient(m: &Model<'_>, b: &[f64], e: usize, l: usize, j: usize) -> f64 {
+    m.w[e] * (m.alpha * (b[l] + b[j]) + m.beta * (m.c_at(l) + m.c_at(j)))
 }
 
 /// Workspace for [`lagged_coefficients_into`] and the solvers.

@@ -4,7 +4,7 @@
 use crate::block_cg::{pcg_block, Coefs};
 use crate::block_cg8::{pcg_block8, LANES};
 use crate::cg::pcg;
-use crate::diffusivity::{lagged_b_into, Scratch};
+use crate::diffusivity::{lagged_b_into, lagged_coefficient, Scratch};
 use crate::energy::energy_of;
 use crate::model::Model;
 use crate::solve::{rel_change, ChannelLog};
@@ -194,19 +194,9 @@ pub(crate) fn run_batch(
             block_coefficients_par(ms, &active, d, &u, &mut a32, &mut xb, &mut fb);
         } else {
             if single {
-                block_coefficients8(ms, &active, &gs, &u, &mut bs, &mut a8, &mut x8, &mut f8);
+                pack_block(ms, &active, &gs, &u, d, &mut bs, &mut a8, &mut x8, &mut f8);
             } else {
-                for (slot, &c) in active.iter().enumerate() {
-                    s.g.copy_from_slice(&gs[c]);
-                    s.coefficients_from_g(&ms[c]);
-                    for (e, &ae) in s.a.iter().enumerate() {
-                        a[e * d + slot] = ae;
-                    }
-                    for l in 0..n {
-                        xb[l * d + slot] = u[c][l];
-                        fb[l * d + slot] = ms[c].f[l];
-                    }
-                }
+                pack_block(ms, &active, &gs, &u, d, &mut bs, &mut a, &mut xb, &mut fb);
             }
         }
         let st = if single {
@@ -312,22 +302,42 @@ fn lanes_for(c: usize) -> usize {
     }
 }
 
-/// The sequential single-precision path's packing: the lagged coefficients of the
-/// `active` channels from their `|grad_w u|^2` in `gs` into the edge-major block `a`
-/// (`a[e * LANES + slot]`), their iterates and data into `x` and `f`, all rounded to
-/// `f32`; one pass over the entries for every channel (`bs` is scratch). The same
-/// operations per value as [`crate::diffusivity::lagged_coefficients_from_g`], so the
-/// `f64` values before rounding are its bits.
+/// A lane of the sequential path's blocks: `f64` as computed, or rounded to `f32`.
+trait Lane: Copy {
+    fn of(v: f64) -> Self;
+}
+
+impl Lane for f64 {
+    #[inline(always)]
+    fn of(v: f64) -> f64 {
+        v
+    }
+}
+
+impl Lane for f32 {
+    #[inline(always)]
+    fn of(v: f64) -> f32 {
+        v as f32
+    }
+}
+
+/// The sequential path's packing: the lagged coefficients of the `active` channels from
+/// their `|grad_w u|^2` in `gs` into the edge-major block `a` (`a[e * d + slot]`), their
+/// iterates and data into the vertex-major `x` and `f` (`x[l * d + slot]`), in one pass
+/// over the entries for every channel (`bs` is scratch); padding lanes are left as they
+/// are. Each value is [`lagged_coefficient`]'s, so the `f64` block has the bits of
+/// [`crate::diffusivity::lagged_coefficients_into`] and the `f32` block their rounding.
 #[allow(clippy::too_many_arguments)]
-fn block_coefficients8(
+fn pack_block<T: Lane>(
     ms: &[Model<'_>],
     active: &[usize],
     gs: &[Vec<f64>],
     u: &[Vec<f64>],
+    d: usize,
     bs: &mut Vec<Vec<f64>>,
-    a: &mut [f32],
-    x: &mut [f32],
-    f: &mut [f32],
+    a: &mut [T],
+    x: &mut [T],
+    f: &mut [T],
 ) {
     let graph = ms[active[0]].graph;
     let n = graph.n_vertices();
@@ -341,15 +351,14 @@ fn block_coefficients8(
     for l in 0..n {
         for e in off[l]..off[l + 1] {
             let j = nb[e] as usize;
-            let ae = &mut a[e * LANES..e * LANES + active.len()];
+            let ae = &mut a[e * d..e * d + active.len()];
             for ((slot, &c), v) in active.iter().enumerate().zip(ae.iter_mut()) {
-                let (m, b) = (&ms[c], &bs[slot]);
-                *v = (m.w[e] * (m.alpha * (b[l] + b[j]) + m.beta * (m.c_at(l) + m.c_at(j)))) as f32;
+                *v = T::of(lagged_coefficient(&ms[c], &bs[slot], e, l, j));
             }
         }
         for (slot, &c) in active.iter().enumerate() {
-            x[l * LANES + slot] = u[c][l] as f32;
-            f[l * LANES + slot] = ms[c].f[l] as f32;
+            x[l * d + slot] = T::of(u[c][l]);
+            f[l * d + slot] = T::of(ms[c].f[l]);
         }
     }
 }
@@ -357,8 +366,8 @@ fn block_coefficients8(
 /// The lagged coefficients of the `active` channels into the edge-major block `a`
 /// (`a[e * d + slot]`, `d >= active.len()` lanes, the padding left as it is), and their
 /// iterates and data into the vertex-major blocks `xb` and `fb`, on every core: each
-/// channel's `g` and `b` on its own thread, then the rows in chunks. The same operations per value as [`Scratch::coefficients_at`] and the
-/// sequential packing, so the same bits.
+/// channel's `g` and `b` on its own thread, then the rows in chunks. Each value is [`lagged_coefficient`]'s, as in [`Scratch::coefficients_at`] and
+/// [`pack_block`], so the same bits.
 fn block_coefficients_par(
     ms: &[Model<'_>],
     active: &[usize],
@@ -405,10 +414,7 @@ fn block_coefficients_par(
                 for e in off[l]..off[l + 1] {
                     let j = nb[e] as usize;
                     for (slot, &c) in active.iter().enumerate() {
-                        let m = &ms[c];
-                        let b = &bs[slot];
-                        let v =
-                            m.w[e] * (m.alpha * (b[l] + b[j]) + m.beta * (m.c_at(l) + m.c_at(j)));
+                        let v = lagged_coefficient(&ms[c], &bs[slot], e, l, j);
                         ac[(e - base) * d + slot] = v as f32;
                     }
                 }
@@ -479,6 +485,32 @@ mod tests {
         }
     }
 
+    /// `d` channels, channel `c` +-1 on either side of the plane `x_{c mod 3} = slope c +
+    /// offset` plus uniform noise of amplitude 0.2 (drawn vertex by vertex, channel after
+    /// channel).
+    fn two_sided_channels(
+        mesh: &mesh_io::Mesh,
+        d: usize,
+        (slope, offset): (f64, f64),
+        rng: &mut rand_chacha::ChaCha8Rng,
+    ) -> Vec<Vec<f64>> {
+        let pos = &mesh.vertices;
+        (0..d)
+            .map(|c| {
+                pos.iter()
+                    .map(|p| {
+                        let s = if p[c % 3] > slope * c as f64 + offset {
+                            1.0
+                        } else {
+                            -1.0
+                        };
+                        s + 0.2 * rng.gen_range(-1.0..1.0)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
     /// On one large mesh's path (`par`: chunked CG on every core, single-precision
     /// coefficients) the batched IRLS gives the sequential batch's result to within the
     /// rounding sensitivity of the early-stopped CG, with the same iteration counts.
@@ -489,21 +521,7 @@ mod tests {
         let n = mesh.n_vertices();
         assert!(n > 2 * crate::block_cg::PAR_ROWS);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let pos = mesh.vertices.clone();
-        let f: Vec<Vec<f64>> = (0..4)
-            .map(|c| {
-                (0..n)
-                    .map(|l| {
-                        let s = if pos[l][c % 3] > 0.2 * c as f64 - 0.3 {
-                            1.0
-                        } else {
-                            -1.0
-                        };
-                        s + 0.2 * rng.gen_range(-1.0..1.0)
-                    })
-                    .collect()
-            })
-            .collect();
+        let f = two_sided_channels(&mesh, 4, (0.2, -0.3), &mut rng);
         let params = SolveParams::default();
         let w = crate::weights::edge_weights_unchecked(&g, &f, params.sigma);
         let ms: Vec<Model<'_>> = f
@@ -544,24 +562,9 @@ mod tests {
     fn single_precision_batch_tracks_the_double_batch() {
         let mesh = curvature::shapes::icosphere(1.0, 4).unwrap();
         let g = mesh_io::VertexGraph::new(&mesh);
-        let n = mesh.n_vertices();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
-        let pos = mesh.vertices.clone();
         for d in [5usize, 8] {
-            let f: Vec<Vec<f64>> = (0..d)
-                .map(|c| {
-                    (0..n)
-                        .map(|l| {
-                            let s = if pos[l][c % 3] > 0.15 * c as f64 - 0.4 {
-                                1.0
-                            } else {
-                                -1.0
-                            };
-                            s + 0.2 * rng.gen_range(-1.0..1.0)
-                        })
-                        .collect()
-                })
-                .collect();
+            let f = two_sided_channels(&mesh, d, (0.15, -0.4), &mut rng);
             let params = SolveParams::default();
             let w = crate::weights::edge_weights_unchecked(&g, &f, params.sigma);
             let ms: Vec<Model<'_>> = f
