@@ -159,7 +159,7 @@ pub fn smallest_eigenpairs_with(
     k: usize,
     opts: &LanczosOptions,
 ) -> Result<Eigenpairs, Error> {
-    eigenpairs(l, k, opts, None)
+    eigenpairs(Held::Borrowed(l), k, opts, None)
 }
 
 /// [`smallest_eigenpairs`] with the fill-reducing ordering computed ahead by
@@ -178,16 +178,104 @@ pub fn smallest_eigenpairs_ordered(
     k: usize,
     ordering: Option<FillOrdering>,
 ) -> Result<Eigenpairs, Error> {
-    eigenpairs(l, k, &LanczosOptions::for_rows(l.n), ordering)
+    eigenpairs(
+        Held::Borrowed(l),
+        k,
+        &LanczosOptions::for_rows(l.n),
+        ordering,
+    )
+}
+
+/// [`smallest_eigenpairs_ordered`] holding the matrix only while it is used: `l` is taken
+/// by value and dropped as soon as `L + sI` is factorised, and `again` is called once the
+/// iteration has ended (and the factor is freed) to give the same matrix back for the
+/// final Rayleigh quotients and residuals. Why: during the iteration the matrix is idle,
+/// and at 1.77M rows it is 163 MB of the eigensolver's peak beside the factor (863 MB)
+/// and the basis (312 MB). The eigenpairs are those of [`smallest_eigenpairs_ordered`]
+/// bit for bit when `again` gives the same matrix (tested); `again` is not called on the
+/// dense path (small matrices), which keeps `l` throughout.
+///
+/// # Errors
+/// As [`smallest_eigenpairs_with`]; [`Error::Invalid`] when `again` fails (with its
+/// message) or gives a matrix of another dimension or pattern size.
+pub fn smallest_eigenpairs_releasing<E: std::fmt::Display>(
+    l: SymCsr,
+    k: usize,
+    ordering: Option<FillOrdering>,
+    again: impl FnOnce() -> Result<SymCsr, E>,
+) -> Result<Eigenpairs, Error> {
+    let opts = LanczosOptions::for_rows(l.n);
+    let again: Box<dyn FnOnce() -> Result<SymCsr, String> + '_> =
+        Box::new(move || again().map_err(|e| e.to_string()));
+    eigenpairs(Held::Released { l: Some(l), again }, k, &opts, ordering)
+}
+
+/// The matrix as the eigensolver holds it: borrowed for the whole computation, or owned
+/// and let go of once factorised ([`smallest_eigenpairs_releasing`]).
+enum Held<'a> {
+    Borrowed(&'a SymCsr),
+    Released {
+        /// `None` once let go of
+        l: Option<SymCsr>,
+        again: Box<dyn FnOnce() -> Result<SymCsr, String> + 'a>,
+    },
+}
+
+impl<'a> Held<'a> {
+    fn matrix(&self) -> Result<&SymCsr, Error> {
+        match self {
+            Held::Borrowed(l) => Ok(l),
+            Held::Released { l: Some(l), .. } => Ok(l),
+            Held::Released { l: None, .. } => Err(Error::numerical(
+                "internal: the matrix was let go of too early",
+            )),
+        }
+    }
+
+    /// Drops an owned matrix (a borrowed one stays with its owner).
+    fn let_go(&mut self) {
+        if let Held::Released { l, .. } = self {
+            *l = None;
+        }
+    }
+
+    /// The matrix for the final Rayleigh quotients: the one held, or the one `again`
+    /// gives back, checked against the dimension `n` and entry count `nnz` of the first.
+    fn back(self, n: usize, nnz: usize) -> Result<std::borrow::Cow<'a, SymCsr>, Error> {
+        use std::borrow::Cow;
+        match self {
+            Held::Borrowed(l) => Ok(Cow::Borrowed(l)),
+            Held::Released { l: Some(l), .. } => Ok(Cow::Owned(l)),
+            Held::Released { l: None, again } => {
+                let l = again().map_err(|e| {
+                    Error::invalid(format!(
+                        "the matrix could not be got back for the Rayleigh quotients: {e}"
+                    ))
+                })?;
+                if l.n != n || l.nnz() != nnz {
+                    return Err(Error::invalid(format!(
+                        "the matrix given back is {} x {} with {} entries, not the {n} x {n} \
+                         with {nnz} entries factorised",
+                        l.n,
+                        l.n,
+                        l.nnz()
+                    )));
+                }
+                Ok(Cow::Owned(l))
+            }
+        }
+    }
 }
 
 fn eigenpairs(
-    l: &SymCsr,
+    mut held: Held<'_>,
     k: usize,
     opts: &LanczosOptions,
     ordering: Option<FillOrdering>,
 ) -> Result<Eigenpairs, Error> {
+    let l = held.matrix()?;
     let n = l.n;
+    let nnz = l.nnz();
     if n == 0 {
         return Err(Error::invalid("empty matrix"));
     }
@@ -254,7 +342,7 @@ fn eigenpairs(
     } else {
         let restart_rows = (n >= PAR_FROM_ROWS).then_some(RESTART_ROWS);
         block_lanczos(
-            l,
+            &mut held,
             &consts,
             nev,
             b,
@@ -271,7 +359,8 @@ fn eigenpairs(
         )?
     };
     out.n_solves = n_solves;
-    finish(l, vecs, norm, &mut out);
+    let l = held.back(n, nnz)?;
+    finish(&l, vecs, norm, &mut out);
     Ok(out)
 }
 
@@ -432,6 +521,49 @@ fn shifted_lower(l: &SymCsr, s: f64) -> Result<SparseColMat<u32, f64>, Error> {
     }
     let sym = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
     Ok(SparseColMat::new(sym, vals))
+}
+
+/// Hands the heap memory freed so far back to the operating system where the allocator
+/// keeps it (glibc's `malloc_trim`; nothing elsewhere). Called once the factorisation is
+/// done: glibc had kept the freed triangle, ordering and factorisation workspaces in its
+/// arenas beneath the factor and the Lanczos basis that come next (1.77M rows, spectral
+/// `segment`: peak RSS 1,489,564 -> 1,409,040 KiB).
+fn release_freed_memory() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: malloc_trim only returns free pages of the allocator's arenas to the
+    // system; it is thread-safe and touches no live allocation.
+    unsafe {
+        libc::malloc_trim(0);
+    }
+}
+
+/// The diagonal of `l` (0 where no diagonal entry is stored).
+fn diagonal(l: &SymCsr) -> Vec<f64> {
+    (0..l.n)
+        .map(|j| {
+            let (a, e) = (l.offsets[j], l.offsets[j + 1]);
+            let p = a + l.cols[a..e].partition_point(|&c| (c as usize) < j);
+            if p < e && l.cols[p] as usize == j {
+                l.vals[p]
+            } else {
+                0.0
+            }
+        })
+        .collect()
+}
+
+/// Sets the diagonal of [`shifted_lower`]'s triangle `a` (the first entry of each column)
+/// to `s + diag[j]`: the triangle `shifted_lower(l, s)` gives, bit for bit, with `diag` =
+/// [`diagonal`]`(l)`.
+fn reshift(a: &mut SparseColMat<u32, f64>, diag: &[f64], s: f64) {
+    let starts: Vec<usize> = a.symbolic().col_ptr()[..diag.len()]
+        .iter()
+        .map(|&p| p as usize)
+        .collect();
+    let vals = a.val_mut();
+    for (p, d) in starts.into_iter().zip(diag) {
+        vals[p] = s + d;
+    }
 }
 
 /// A sparse Cholesky factorisation `L + sI = P^T G G^T P` (AMD or a given ordering) with a
@@ -1267,7 +1399,7 @@ enum Ordering {
 /// `n x keep` product). `ordering`: the factorisation's fill-reducing ordering.
 #[allow(clippy::too_many_arguments)]
 fn block_lanczos(
-    l: &SymCsr,
+    held: &mut Held<'_>,
     consts: &Constants,
     nev: usize,
     b: usize,
@@ -1278,6 +1410,7 @@ fn block_lanczos(
     ordering: Ordering,
     warnings: &mut Vec<String>,
 ) -> Result<(Vec<Vec<f64>>, usize), Error> {
+    let l = held.matrix()?;
     let n = l.n;
     // Sequential faer kernels: on the benchmark's matrices (n <= 28k, nnz <= 200k) faer's
     // rayon parallelism costs more than it gains. Measured on this 2-core machine: mesh
@@ -1307,17 +1440,25 @@ fn block_lanczos(
         }
     };
     let mut a = shifted_lower(l, shift)?;
+    // from here on only the shifted lower triangle and then the factor are used: an owned
+    // matrix is let go of (and given back for `finish`); a retry re-shifts the triangle's
+    // diagonal in place from L's diagonal, kept aside (the bits of `shifted_lower`)
+    let diag = diagonal(l);
+    held.let_go();
     for attempt in 0..3 {
         if attempt > 0 {
             shift *= 100.0;
-            a = shifted_lower(l, shift)?;
+            reshift(&mut a, &diag, shift);
         }
         if let Ok(f) = Factor::new(&a, b, SupernodalThreshold::AUTO, nd.as_ref(), par, false) {
             llt = Some(f);
             break;
         }
     }
-    drop((a, nd));
+    drop((a, nd, diag));
+    if n >= PAR_FROM_ROWS {
+        release_freed_memory();
+    }
     let mut llt = llt.ok_or_else(|| {
         Error::numerical("Cholesky factorisation of L + sI failed (matrix not PSD?)")
     })?;
@@ -1806,7 +1947,7 @@ mod tests {
         let run = |rows: Option<usize>| {
             let mut w = Vec::new();
             block_lanczos(
-                &l,
+                &mut Held::Borrowed(&l),
                 &consts,
                 6,
                 4,
@@ -1847,8 +1988,19 @@ mod tests {
         let opts = LanczosOptions::default();
         let run = |ordering: Ordering| {
             let mut w = Vec::new();
-            let (vecs, _) =
-                block_lanczos(&l, &consts, 8, 4, 32, norm, &opts, None, ordering, &mut w).unwrap();
+            let (vecs, _) = block_lanczos(
+                &mut Held::Borrowed(&l),
+                &consts,
+                8,
+                4,
+                32,
+                norm,
+                &opts,
+                None,
+                ordering,
+                &mut w,
+            )
+            .unwrap();
             let mut out = Eigenpairs::default();
             finish(&l, vecs, norm, &mut out);
             assert!(out.warnings.is_empty(), "{:?}", out.warnings);
@@ -1879,5 +2031,58 @@ mod tests {
         let (fallback, w4) = run(Ordering::Given(wrong));
         assert_eq!(fallback, nd);
         assert_eq!(w4.len(), 1, "{w4:?}");
+    }
+
+    /// The releasing variant gives the borrowing one's pairs bit for bit when the matrix
+    /// comes back the same; it lets go of the matrix (`again` runs once, after the
+    /// iteration) on the Lanczos path and never on the dense one; a failing or mismatched
+    /// `again` is an error naming the problem, not a panic.
+    #[test]
+    fn releasing_the_matrix_gives_the_same_pairs() {
+        let l = grid8(30); // 900 rows: the Lanczos path
+        let kept = smallest_eigenpairs_ordered(&l, 6, None).unwrap();
+        let calls = std::cell::Cell::new(0);
+        let back = || {
+            calls.set(calls.get() + 1);
+            Ok::<_, String>(grid8(30))
+        };
+        let released = smallest_eigenpairs_releasing(l.clone(), 6, None, back).unwrap();
+        assert_eq!(calls.get(), 1);
+        assert_eq!(released, kept);
+        assert!(released.n_solves > 0);
+        // dense path (n <= 400): the matrix is kept, `again` never runs
+        let small = grid8(10);
+        let dense = smallest_eigenpairs_releasing(small.clone(), 4, None, || {
+            Err::<SymCsr, _>("must not be called")
+        })
+        .unwrap();
+        assert_eq!(dense, smallest_eigenpairs_ordered(&small, 4, None).unwrap());
+        // failures of `again`
+        let e = smallest_eigenpairs_releasing(l.clone(), 6, None, || {
+            Err::<SymCsr, _>("cache entry gone")
+        })
+        .unwrap_err();
+        assert!(e.to_string().contains("cache entry gone"), "{e}");
+        let e = smallest_eigenpairs_releasing(l.clone(), 6, None, || Ok::<_, String>(grid8(29)))
+            .unwrap_err();
+        assert!(e.to_string().contains("not the 900 x 900"), "{e}");
+    }
+
+    /// Re-shifting the triangle in place gives the triangle built with that shift, bit
+    /// for bit, also for a matrix with a row without a stored diagonal entry.
+    #[test]
+    fn reshift_is_shifted_lower_bit_for_bit() {
+        let l = grid8(6);
+        let mut a = shifted_lower(&l, 1e-8).unwrap();
+        reshift(&mut a, &diagonal(&l), 1e-6);
+        let b = shifted_lower(&l, 1e-6).unwrap();
+        assert_eq!(a.val(), b.val());
+        assert_eq!(a.symbolic().row_idx(), b.symbolic().row_idx());
+        // row 0 of a 2 x 2 matrix with only off-diagonal entries
+        let z = SymCsr::new(2, vec![0, 1, 3], vec![1, 0, 1], vec![0.5, 0.5, 2.0]).unwrap();
+        let mut a = shifted_lower(&z, 0.25).unwrap();
+        reshift(&mut a, &diagonal(&z), 3.0);
+        assert_eq!(a.val(), shifted_lower(&z, 3.0).unwrap().val());
+        assert_eq!(a.val()[0], 3.0);
     }
 }

@@ -32,8 +32,8 @@ pub use affinity::{affinity_matrix, AREA_FLOOR, DEFAULT_SIGMA, PATCH_AREA};
 pub use despike::{despike, DESPIKE_PASSES};
 pub use error::Error;
 pub use lanczos::{
-    smallest_eigenpairs, smallest_eigenpairs_ordered, smallest_eigenpairs_with, Eigenpairs,
-    LanczosOptions, DEFAULT_K,
+    smallest_eigenpairs, smallest_eigenpairs_ordered, smallest_eigenpairs_releasing,
+    smallest_eigenpairs_with, Eigenpairs, LanczosOptions, DEFAULT_K,
 };
 pub use nested_dissection::{fill_reducing_ordering, FillOrdering, NESTED_DISSECTION_FROM_ROWS};
 pub use normalize::{curvature_scale, normalize_curvature, normalize_curvature_by};

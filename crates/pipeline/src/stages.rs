@@ -788,15 +788,27 @@ impl<'a> Run<'a> {
             Stage::Affinity => affinity(c, m, self.art(Stage::Curvature)?, p.affinity_sigma)?,
             Stage::Spectra => {
                 // out of its map while the eigensolver holds its arrays (no copy of the
-                // matrix), back in afterwards
+                // matrix)
                 let (given, mut aff) = self.take(Stage::Affinity)?;
-                let r = spectra(c, m, &mut aff, p.eigs(), ordering);
-                if given {
-                    self.given.insert(Stage::Affinity, aff);
+                if !given && m.mesh.n_vertices() >= RELEASE_AFFINITY_FROM {
+                    // a large mesh: the eigensolver lets go of the matrix once it is
+                    // factorised and gets it back for its last step; the run keeps no
+                    // affinity afterwards (nothing downstream reads it; asked for again,
+                    // it comes from the cache or is recomputed)
+                    let digest = aff.header.digest.clone();
+                    let h = self.art(Stage::Curvature)?;
+                    let again = || affinity_again(c, m, h, p.affinity_sigma, &digest);
+                    spectra(c, m, &mut aff, p.eigs(), ordering, Some(&again))?
                 } else {
-                    self.done.insert(Stage::Affinity, aff);
+                    // back in its map afterwards
+                    let r = spectra(c, m, &mut aff, p.eigs(), ordering, None);
+                    if given {
+                        self.given.insert(Stage::Affinity, aff);
+                    } else {
+                        self.done.insert(Stage::Affinity, aff);
+                    }
+                    r?
                 }
-                r?
             }
             Stage::Sdf => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Vertex)?,
             Stage::SdfFaces => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Face)?,
@@ -905,14 +917,17 @@ fn curvature(cache: &Cache, m: &MeshInput) -> Result<(Artifact, bool)> {
     })
 }
 
-/// Stage `affinity`: the symmetrised affinity Laplacian (2.1)-(2.2).
-fn affinity(cache: &Cache, m: &MeshInput, h: &Artifact, sigma: f64) -> Result<(Artifact, bool)> {
-    let key = key(
+fn affinity_key(m: &MeshInput, h: &Artifact, sigma: f64) -> StageKey {
+    key(
         Stage::Affinity,
         json!({ "sigma": sigma }),
         vec![m.digest.clone(), h.header.digest.clone()],
-    );
-    cache.get_or_compute(key, || {
+    )
+}
+
+/// Stage `affinity`: the symmetrised affinity Laplacian (2.1)-(2.2).
+fn affinity(cache: &Cache, m: &MeshInput, h: &Artifact, sigma: f64) -> Result<(Artifact, bool)> {
+    cache.get_or_compute(affinity_key(m, h, sigma), || {
         let hf = field(h, m, "affinity")?;
         let l = affinity_spectra::affinity_matrix(&m.mesh, hf.channel(0), sigma)
             .map_err(|e| Error::stage(&m.source, "affinity", e))?;
@@ -928,15 +943,48 @@ fn affinity(cache: &Cache, m: &MeshInput, h: &Artifact, sigma: f64) -> Result<(A
     })
 }
 
+/// Meshes from this many vertices run the spectra stage with the affinity matrix handed
+/// over ([`affinity_spectra::smallest_eigenpairs_releasing`]): 1.77M vertices, 163 MB
+/// less while the factor and the Lanczos basis are held, and in every later stage.
+/// Below, the matrix is lent and kept (no re-read on the benchmark's meshes).
+const RELEASE_AFFINITY_FROM: usize = 200_000;
+
+/// The affinity matrix the spectra stage let go of, back for the eigensolver's last step:
+/// the cache entry when it holds the payload of digest `digest`, otherwise recomputed
+/// from the mesh and the curvature `h` (the stage is a pure function: the same matrix).
+fn affinity_again(
+    cache: &Cache,
+    m: &MeshInput,
+    h: &Artifact,
+    sigma: f64,
+    digest: &str,
+) -> Result<affinity_spectra::SymCsr> {
+    let bad = |e: affinity_spectra::Error| Error::stage(&m.source, "spectra", e);
+    if let Some(path) = cache.entry_path(&affinity_key(m, h, sigma).key()) {
+        if let Ok(a) = Artifact::read(&path) {
+            if let (true, Payload::Sparse(s)) = (a.header.digest == digest, a.payload) {
+                return affinity_spectra::SymCsr::new(s.n, s.offsets, s.cols, s.vals).map_err(bad);
+            }
+        }
+    }
+    let hf = field(h, m, "spectra")?;
+    affinity_spectra::affinity_matrix(&m.mesh, hf.channel(0), sigma).map_err(bad)
+}
+
 /// Stage `spectra`: the `k` smallest non-trivial eigenpairs, vectors scaled to [-1, 1];
 /// `ordering`: the factorisation's fill-reducing ordering when computed ahead (the same
-/// eigenpairs, see [`affinity_spectra::smallest_eigenpairs_ordered`]).
+/// eigenpairs, see [`affinity_spectra::smallest_eigenpairs_ordered`]). With `again`, the
+/// matrix is handed over: the artifact `l` is left without its arrays, and `again` gives
+/// the matrix back for the eigensolver's last step
+/// ([`affinity_spectra::smallest_eigenpairs_releasing`]; the same eigenpairs); without,
+/// the arrays go back into `l`.
 fn spectra(
     cache: &Cache,
     m: &MeshInput,
     l: &mut Artifact,
     k: usize,
     ordering: Option<affinity_spectra::FillOrdering>,
+    again: Option<&dyn Fn() -> Result<affinity_spectra::SymCsr>>,
 ) -> Result<(Artifact, bool)> {
     let key = key(
         Stage::Spectra,
@@ -962,8 +1010,14 @@ fn spectra(
             take(&mut s.vals),
         )
         .map_err(|e| Error::stage(&m.source, "spectra", e))?;
-        let e = affinity_spectra::smallest_eigenpairs_ordered(&mat, k, ordering);
-        (s.offsets, s.cols, s.vals) = (mat.offsets, mat.cols, mat.vals);
+        let e = match again {
+            Some(again) => affinity_spectra::smallest_eigenpairs_releasing(mat, k, ordering, again),
+            None => {
+                let e = affinity_spectra::smallest_eigenpairs_ordered(&mat, k, ordering);
+                (s.offsets, s.cols, s.vals) = (mat.offsets, mat.cols, mat.vals);
+                e
+            }
+        };
         let e = e.map_err(|e| Error::stage(&m.source, "spectra", format!("eigenpairs: {e}")))?;
         Ok((
             Payload::Eigen(Eigen {
@@ -1620,6 +1674,65 @@ mod tests {
         assert!(err.contains("embree"), "{err}");
         assert!(run.artifact(Stage::Sdf).is_none());
         assert!(run.artifact(Stage::Spectra).is_some());
+    }
+
+    /// The large-mesh path (the affinity handed over and got back, here forced on the
+    /// embedded mesh) gives the lent path's eigenpairs bit for bit, with the matrix back
+    /// from the cache entry or, without one, recomputed; a cache entry with another
+    /// payload is not used.
+    #[test]
+    fn spectra_with_the_affinity_handed_over_gives_the_same_eigenpairs() {
+        let (mesh, _) = embedded_mesh();
+        let dir = std::env::temp_dir().join(format!("smcmr-spectra-again-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        for cache in [Cache::new(None).unwrap(), Cache::new(Some(&dir)).unwrap()] {
+            let sigma = Params::default().affinity_sigma;
+            let (h, _) = curvature(&cache, &mesh).unwrap();
+            let (aff, _) = affinity(&cache, &mesh, &h, sigma).unwrap();
+            let lent = {
+                let mut a = aff.clone();
+                let (e, _) =
+                    spectra(&Cache::new(None).unwrap(), &mesh, &mut a, 6, None, None).unwrap();
+                assert_eq!(a, aff);
+                e
+            };
+            let back = affinity_again(&cache, &mesh, &h, sigma, &aff.header.digest).unwrap();
+            let Payload::Sparse(s) = &aff.payload else {
+                panic!("affinity is not sparse")
+            };
+            assert_eq!(
+                (&back.offsets, &back.cols, &back.vals),
+                (&s.offsets, &s.cols, &s.vals)
+            );
+            let again = || affinity_again(&cache, &mesh, &h, sigma, &aff.header.digest);
+            let mut a = aff.clone();
+            let (handed, _) = spectra(
+                &Cache::new(None).unwrap(),
+                &mesh,
+                &mut a,
+                6,
+                None,
+                Some(&again),
+            )
+            .unwrap();
+            assert_eq!(handed.payload, lent.payload);
+            // the artifact gave its arrays away
+            let Payload::Sparse(s) = &a.payload else {
+                panic!("affinity is not sparse")
+            };
+            assert!(s.vals.is_empty());
+        }
+        // a damaged entry under the key (another digest) is passed over: recomputed
+        let cache = Cache::new(Some(&dir)).unwrap();
+        let (h, _) = curvature(&cache, &mesh).unwrap();
+        let (aff, cached) = affinity(&cache, &mesh, &h, 0.37).unwrap();
+        assert!(!cached);
+        let back = affinity_again(&cache, &mesh, &h, 0.37, "not the digest").unwrap();
+        let Payload::Sparse(s) = &aff.payload else {
+            panic!("affinity is not sparse")
+        };
+        assert_eq!(back.vals, s.vals);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
