@@ -168,7 +168,10 @@ impl Stage {
             // 5: below 200k vertices the separate mode's CG in single precision, eight
             // channels per vector (rounding-level differences on every mesh; spectral
             // 1-RI / HD on the benchmark 0.1973 / 0.1909 -> 0.1968 / 0.1907)
-            Stage::Solve => 5,
+            // 6: from 200k vertices the separate mode's CG in single precision too, four
+            // channels per vector (rounding-level differences there; smaller meshes
+            // unchanged: 1.77M vertices, 3,093 of 3.55M faces relabelled)
+            Stage::Solve => 6,
             // 2: from 200k vertices k-means restarts on a subsample, then one full Lloyd
             // (a different local optimum there; smaller meshes unchanged)
             Stage::Cluster => 2,

@@ -2,7 +2,7 @@
 //! 4.12 with `z = f`) with inexact conjugate-gradient inner solves.
 
 use crate::block_cg::{pcg_block, Coefs};
-use crate::block_cg8::{pcg_block8, LANES};
+use crate::block_cg_f32::{pcg_block8, pcg_block_f32, LANES, LANES_LARGE};
 use crate::cg::pcg;
 use crate::diffusivity::{lagged_b_into, lagged_coefficient, Scratch};
 use crate::energy::energy_of;
@@ -78,13 +78,13 @@ fn record(
     Ok(rc)
 }
 
-/// The arithmetic of [`run_batch`]'s sequential path (`par = false`).
+/// The arithmetic of [`run_batch`]'s CG.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) enum Precision {
-    /// [`pcg_block`] in `f64`, channel by channel the bits of [`run`].
+    /// [`pcg_block`] in `f64` (sequential: channel by channel the bits of [`run`]).
     Double,
-    /// [`pcg_block8`]: eight `f32` lanes with `f64` inner products, the iterates of
-    /// `Double` to the CG's rounding sensitivity.
+    /// [`pcg_block_f32`]: eight (`par`: four) `f32` lanes with `f64` inner products, the
+    /// iterates of `Double` to the CG's rounding sensitivity.
     Single,
 }
 
@@ -94,25 +94,27 @@ pub(crate) enum Precision {
 /// [`pcg_block`] and, channel by channel, the result, the log and every bit are those of
 /// [`run`] (tested): only the memory layout differs (the channels' vectors interleaved
 /// vertex-major, their coefficients edge-major), which lets one pass over the graph serve
-/// every channel in SIMD lanes. With [`Precision::Single`] (what [`crate::solve()`] uses
-/// below 200k vertices; at most [`LANES`] channels) it is [`pcg_block8`]: the
-/// coefficients, data and iterates rounded to `f32` as they are packed, eight lanes
-/// whatever the channel count, the result that of `Double` to the early-stopped CG's
-/// rounding sensitivity (tested). On the benchmark's 304 meshes: spectral 1-RI / HD
+/// every channel in SIMD lanes. With [`Precision::Single`] (what [`crate::solve()`] uses;
+/// at most [`LANES`] channels, [`LANES_LARGE`] with `par`) it is [`pcg_block_f32`]: the
+/// coefficients, data and iterates rounded to `f32` as they are packed, eight (four)
+/// lanes whatever the channel count, the result that of `Double` to the early-stopped
+/// CG's rounding sensitivity (tested). On the benchmark's 304 meshes: spectral 1-RI / HD
 /// 0.1973 / 0.1909 -> 0.1968 / 0.1907, and a quarter less CPU for the whole mode.
 ///
 /// `par` (one large mesh, from [`crate::block_cg::PAR_FROM_VERTICES`]): the coefficients,
 /// the CG steps and the per-channel bookkeeping run on every core (the CG's sums over
-/// fixed row chunks, see [`pcg_block`]), and the coefficient block is stored in single
-/// precision: 1.77M vertices, 4 channels, 340 -> 170 MB, and the matrix pass streams
-/// 20 instead of 36 bytes per entry. The CG then solves the system with rounded
-/// coefficients (relative change <= 6e-8 per entry, still symmetric and diagonally
-/// dominant); the result is that of `par = false` to within the CG's rounding
-/// sensitivity (tested), not bit for bit; `precision` is ignored there. A single channel
-/// keeps [`run`] (whose CG is chunk-parallel from the same size).
+/// fixed row chunks), and the coefficient block is stored in single precision also with
+/// `Double` (1.77M vertices, 4 channels: 340 -> 170 MB). The CG then solves the system
+/// with rounded coefficients (relative change <= 6e-8 per entry, still symmetric and
+/// diagonally dominant); the result is that of `par = false` to within the CG's rounding
+/// sensitivity (tested), not bit for bit. A single channel keeps [`run`] (whose CG is
+/// chunk-parallel from the same size).
 ///
 /// # Errors
 /// As [`run`], for the first channel whose iterate becomes non-finite.
+///
+/// # Panics
+/// With `Single`, if there are more channels than lanes.
 pub(crate) fn run_batch(
     ms: &[Model<'_>],
     params: &SolveParams,
@@ -127,6 +129,12 @@ pub(crate) fn run_batch(
     if ms.len() == 1 {
         return Ok(vec![run(m0, params, outer, cg_max)?]);
     }
+    let lanes = if par { LANES_LARGE } else { LANES };
+    assert!(
+        precision == Precision::Double || ms.len() <= lanes,
+        "{} channels in one block of {lanes} f32 lanes",
+        ms.len()
+    );
     let graph = m0.graph;
     let n = graph.n_vertices();
     let ne = graph.neighbors.len();
@@ -160,13 +168,12 @@ pub(crate) fn run_batch(
         // data and coefficients stays zero and is stopped at once); not on one large
         // mesh's path, whose passes are memory-bound: there a padded lane is a quarter
         // more stream (1.77M vertices, solve stage 20.7 / 22.4 -> 23.1 / 24.3 s padded)
-        let single = !par && precision == Precision::Single;
-        let d = if par {
-            active.len()
-        } else if single {
-            LANES
-        } else {
-            lanes_for(active.len())
+        let single = precision == Precision::Single;
+        let d = match (single, par) {
+            (true, false) => LANES,
+            (true, true) => LANES_LARGE,
+            (false, true) => active.len(),
+            (false, false) => lanes_for(active.len()),
         };
         // every lane of an active channel is written below; only padding needs zeros
         if d > active.len() {
@@ -177,30 +184,38 @@ pub(crate) fn run_batch(
             x8.clear();
             f8.clear();
         }
-        if par {
-            a32.resize(ne * d, 0.0);
-        } else if single {
+        if single {
             a8.resize(ne * d, 0.0);
             x8.resize(n * d, 0.0);
             f8.resize(n * d, 0.0);
         } else {
-            a.resize(ne * d, 0.0);
-        }
-        if !single {
+            if par {
+                a32.resize(ne * d, 0.0);
+            } else {
+                a.resize(ne * d, 0.0);
+            }
             xb.resize(n * d, 0.0);
             fb.resize(n * d, 0.0);
         }
-        if par {
-            block_coefficients_par(ms, &active, d, &u, &mut a32, &mut xb, &mut fb);
-        } else {
-            if single {
+        match (single, par) {
+            (true, true) => {
+                block_coefficients_par(ms, &active, d, &u, &mut a8, &mut x8, &mut f8);
+            }
+            (false, true) => {
+                block_coefficients_par(ms, &active, d, &u, &mut a32, &mut xb, &mut fb);
+            }
+            (true, false) => {
                 pack_block(ms, &active, &gs, &u, d, &mut bs, &mut a8, &mut x8, &mut f8);
-            } else {
+            }
+            (false, false) => {
                 pack_block(ms, &active, &gs, &u, d, &mut bs, &mut a, &mut xb, &mut fb);
             }
         }
-        let st = if single {
-            // the benchmark's path: eight f32 lanes (see crate::block_cg8)
+        let st = if single && par {
+            // one large mesh: four f32 lanes, each pass on every core
+            pcg_block_f32::<LANES_LARGE>(graph, &a8, &f8, &mut x8, cg_max, params.cg_tol, true)
+        } else if single {
+            // the benchmark's path: eight f32 lanes (see crate::block_cg_f32)
             pcg_block8(graph, &a8, &f8, &mut x8, cg_max, params.cg_tol)
         } else {
             pcg_block(
@@ -236,7 +251,11 @@ pub(crate) fn run_batch(
                 .par_iter_mut()
                 .map(|(c, slot, uc, lc)| {
                     let prev = std::mem::take(&mut **uc);
-                    let next: Vec<f64> = (0..n).map(|l| xb[l * d + *slot]).collect();
+                    let next: Vec<f64> = if single {
+                        (0..n).map(|l| f64::from(x8[l * d + *slot])).collect()
+                    } else {
+                        (0..n).map(|l| xb[l * d + *slot]).collect()
+                    };
                     **uc = next;
                     let mut g = vec![0.0; n];
                     let (steps, cg_rel) = (st.steps[*slot], st.rel_residual[*slot]);
@@ -368,14 +387,14 @@ fn pack_block<T: Lane>(
 /// iterates and data into the vertex-major blocks `xb` and `fb`, on every core: each
 /// channel's `g` and `b` on its own thread, then the rows in chunks. Each value is [`lagged_coefficient`]'s, as in [`Scratch::coefficients_at`] and
 /// [`pack_block`], so the same bits.
-fn block_coefficients_par(
+fn block_coefficients_par<T: Lane + Send>(
     ms: &[Model<'_>],
     active: &[usize],
     d: usize,
     u: &[Vec<f64>],
     a: &mut [f32],
-    xb: &mut [f64],
-    fb: &mut [f64],
+    xb: &mut [T],
+    fb: &mut [T],
 ) {
     let graph = ms[active[0]].graph;
     let n = graph.n_vertices();
@@ -419,8 +438,8 @@ fn block_coefficients_par(
                     }
                 }
                 for (slot, &c) in active.iter().enumerate() {
-                    xc[(l - r0) * d + slot] = u[c][l];
-                    fc[(l - r0) * d + slot] = ms[c].f[l];
+                    xc[(l - r0) * d + slot] = T::of(u[c][l]);
+                    fc[(l - r0) * d + slot] = T::of(ms[c].f[l]);
                 }
             }
         });

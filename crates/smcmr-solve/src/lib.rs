@@ -31,7 +31,7 @@
 
 mod bfs_order;
 mod block_cg;
-mod block_cg8;
+mod block_cg_f32;
 mod cg;
 mod diffusivity;
 pub mod energy;

@@ -2,7 +2,7 @@
 
 use crate::bfs_order::{bfs_order, permute_graph, unpermute_entries, unpermute_vertices};
 use crate::block_cg::PAR_FROM_VERTICES;
-use crate::block_cg8::LANES;
+use crate::block_cg_f32::{LANES, LANES_LARGE};
 use crate::graph_check::check_graph;
 use crate::irls::Precision;
 use crate::model::{check_beta_factor, Model};
@@ -202,16 +202,12 @@ fn solve_valid(
     Ok(Solution { u, log, weights: w })
 }
 
-/// Channel groups of [`solve`]'s separate IRLS on one large mesh (from
-/// [`PAR_FROM_VERTICES`]): up to this many channels share one batched `f64` CG (4 doubles
-/// fill an AVX2 register), the groups one after the other, each on every core.
-const IRLS_GROUP: usize = 4;
-
 /// The separate mode's IRLS: flat channels are returned as they are, the others go in
-/// groups through [`irls::run_batch`]. Below [`PAR_FROM_VERTICES`] vertices, groups of
-/// [`LANES`] (8) channels in single precision ([`crate::block_cg8`]: one AVX2 vector per
-/// vertex serves all eight spectral channels), the groups in parallel; from there, groups
-/// of [`IRLS_GROUP`] in double precision with `f32` coefficients, one after the other.
+/// groups through [`irls::run_batch`], the CG in single precision
+/// ([`crate::block_cg_f32`]). Below [`PAR_FROM_VERTICES`] vertices, groups of [`LANES`]
+/// (8) channels, one AVX2 vector per vertex serving all eight spectral channels, the
+/// groups in parallel; from there, groups of [`LANES_LARGE`] (4), one after the other,
+/// each CG pass on every core.
 fn solve_irls_batched(
     graph: &VertexGraph,
     w: Vec<f64>,
@@ -227,20 +223,21 @@ fn solve_irls_batched(
         .collect();
     let work: Vec<usize> = (0..ms.len()).filter(|&c| !ms[c].flat).collect();
     let par = graph.n_vertices() >= PAR_FROM_VERTICES;
-    let group = if par { IRLS_GROUP } else { LANES };
+    let group = if par { LANES_LARGE } else { LANES };
     let groups: Vec<Vec<Model<'_>>> = work
         .chunks(group)
         .map(|g| g.iter().map(|&c| ms[c]).collect())
         .collect();
-    // one large mesh: the groups one after the other, each CG step on every core, the
-    // coefficients in single precision (1.77M vertices, 8 channels: the solve command's
-    // peak 2.55 -> 1.49 GB, its wall 24.1-24.5 -> 22.3-23.6 s, alternating runs); smaller
+    // one large mesh: the groups one after the other, each CG step on every core, four
+    // f32 lanes (the passes stream from memory: two groups of four move the bytes of one
+    // group of eight with half its coefficient block; against the f64 CG with f32
+    // coefficients it replaced, half the bytes per vector, see docs/results); smaller
     // meshes: the groups on the threads, each sequential, eight f32 lanes (the benchmark:
     // where the blocks stay in cache, the lanes per instruction are the cost)
     let solved: Vec<Vec<(Vec<f64>, ChannelLog)>> = if par {
         groups
             .iter()
-            .map(|g| irls::run_batch(g, params, outer, cg_max, true, Precision::Double))
+            .map(|g| irls::run_batch(g, params, outer, cg_max, true, Precision::Single))
             .collect::<Result<_, Error>>()?
     } else {
         groups
@@ -294,7 +291,7 @@ mod tests {
     /// The large-mesh path (solve on a renumbering, number back) is the same solve: the
     /// same weights and iterations, and `u` equal to rounding, for the separate and the
     /// coupled mode, with per-vertex factors. Rounding is `f32`'s in the separate mode
-    /// (below 200k vertices its CG runs in single precision, [`crate::block_cg8`]) and
+    /// (below 200k vertices its CG runs in single precision, [`crate::block_cg_f32`]) and
     /// `f64`'s in the coupled one.
     #[test]
     fn renumbered_solve_is_the_same_solve() {
