@@ -165,9 +165,10 @@ pub(crate) fn run_batch(
             break;
         }
         // the block has `d` lanes, the active channels and zero padding (a lane with zero
-        // data and coefficients stays zero and is stopped at once); not on one large
-        // mesh's path, whose passes are memory-bound: there a padded lane is a quarter
-        // more stream (1.77M vertices, solve stage 20.7 / 22.4 -> 23.1 / 24.3 s padded)
+        // data and coefficients stays zero and is stopped at once); in double precision
+        // not on one large mesh's path, whose passes are memory-bound: there a padded
+        // lane is a quarter more stream (1.77M vertices, solve stage 20.7 / 22.4 -> 23.1
+        // / 24.3 s padded); in single precision the block is always four or eight wide
         let single = precision == Precision::Single;
         let d = match (single, par) {
             (true, false) => LANES,
@@ -570,19 +571,22 @@ mod tests {
         }
     }
 
-    /// The benchmark's path (`Precision::Single`, eight f32 lanes) gives the double-
-    /// precision batch's result to within the early-stopped CG's rounding sensitivity
+    /// The single-precision paths (`Precision::Single`: the benchmark's eight f32 lanes,
+    /// one large mesh's four) give the double-precision batch's result to within the early-stopped CG's rounding sensitivity
     /// (measured: `u` to 6.1e-4 of its range, `J` to 1.2e-5, most channels 3e-7; a wrong
     /// lane, slot or coefficient would be O(1)), with the same iteration counts, `J`
     /// decreasing at every outer iteration (the majorise-minimise property survives the
     /// rounding); the lanes beyond the group's channels are padding and do not leak into
-    /// them (5 channels).
+    /// them (5 and 3 channels).
     #[test]
     fn single_precision_batch_tracks_the_double_batch() {
         let mesh = curvature::shapes::icosphere(1.0, 4).unwrap();
         let g = mesh_io::VertexGraph::new(&mesh);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
-        for d in [5usize, 8] {
+        // (channels, par): eight lanes with padding and full; one large mesh's four lanes
+        // (its packing, kernels and unpacking; the row chunks are tested in
+        // block_cg_f32) with padding and full
+        for (d, par) in [(5usize, false), (8, false), (3, true), (4, true)] {
             let f = two_sided_channels(&mesh, d, (0.15, -0.4), &mut rng);
             let params = SolveParams::default();
             let w = crate::weights::edge_weights_unchecked(&g, &f, params.sigma);
@@ -591,7 +595,7 @@ mod tests {
                 .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
                 .collect();
             let dbl = run_batch(&ms, &params, 3, 100, false, Precision::Double).unwrap();
-            let sgl = run_batch(&ms, &params, 3, 100, false, Precision::Single).unwrap();
+            let sgl = run_batch(&ms, &params, 3, 100, par, Precision::Single).unwrap();
             for (c, ((ud, ld), (us, ls))) in dbl.iter().zip(&sgl).enumerate() {
                 assert_eq!(ld.iterations, ls.iterations, "d {d}, channel {c}");
                 let range = ud.iter().fold(0.0f64, |m, v| m.max(v.abs()));
