@@ -187,11 +187,11 @@ pub fn smallest_eigenpairs_ordered(
 }
 
 /// [`smallest_eigenpairs_ordered`] holding the matrix only while it is used: `l` is taken
-/// by value and dropped as soon as `L + sI` is factorised, and `again` is called once the
+/// by value and dropped as soon as the lower triangle of `L + sI` that the factorisation
+/// reads is built (before the factorisation), and `again` is called once the
 /// iteration has ended (and the factor is freed) to give the same matrix back for the
 /// final Rayleigh quotients and residuals. Why: during the iteration the matrix is idle,
-/// and at 1.77M rows it is 163 MB of the eigensolver's peak beside the factor (863 MB)
-/// and the basis (312 MB). The eigenpairs are those of [`smallest_eigenpairs_ordered`]
+/// and at 1.77M rows it is 163 MB beside the factor (863 MB) and the basis (312 MB). The eigenpairs are those of [`smallest_eigenpairs_ordered`]
 /// bit for bit when `again` gives the same matrix (tested); `again` is not called on the
 /// dense path (small matrices), which keeps `l` throughout.
 ///
@@ -215,7 +215,7 @@ pub fn smallest_eigenpairs_releasing<E: std::fmt::Display>(
 enum Held<'a> {
     Borrowed(&'a SymCsr),
     Released {
-        /// `None` once let go of
+        /// `None` once let go of.
         l: Option<SymCsr>,
         again: Box<dyn FnOnce() -> Result<SymCsr, String> + 'a>,
     },
