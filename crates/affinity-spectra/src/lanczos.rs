@@ -523,20 +523,6 @@ fn shifted_lower(l: &SymCsr, s: f64) -> Result<SparseColMat<u32, f64>, Error> {
     Ok(SparseColMat::new(sym, vals))
 }
 
-/// Hands the heap memory freed so far back to the operating system where the allocator
-/// keeps it (glibc's `malloc_trim`; nothing elsewhere). Called once the factorisation is
-/// done: glibc had kept the freed triangle, ordering and factorisation workspaces in its
-/// arenas beneath the factor and the Lanczos basis that come next (1.77M rows, spectral
-/// `segment`: peak RSS 1,489,564 -> 1,409,040 KiB).
-fn release_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: malloc_trim only returns free pages of the allocator's arenas to the
-    // system; it is thread-safe and touches no live allocation.
-    unsafe {
-        libc::malloc_trim(0);
-    }
-}
-
 /// The diagonal of `l` (0 where no diagonal entry is stored).
 fn diagonal(l: &SymCsr) -> Vec<f64> {
     (0..l.n)
@@ -1457,7 +1443,9 @@ fn block_lanczos(
     }
     drop((a, nd, diag));
     if n >= PAR_FROM_ROWS {
-        release_freed_memory();
+        // glibc kept the freed triangle, ordering and factorisation workspaces in its
+        // arenas, beneath the basis that comes next
+        mesh_io::heap::release_freed_memory();
     }
     let mut llt = llt.ok_or_else(|| {
         Error::numerical("Cholesky factorisation of L + sI failed (matrix not PSD?)")

@@ -13,6 +13,7 @@
 pub mod atomic;
 pub mod error;
 pub mod geometry;
+pub mod heap;
 pub mod obj;
 pub mod off;
 pub mod ply;

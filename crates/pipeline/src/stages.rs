@@ -719,7 +719,7 @@ impl<'a> Run<'a> {
     /// the spectra stage 31.2 / 31.2 -> 17.4 / 17.4 s, the same `.seg`. The graph is built
     /// for the ordering and dropped (the solve builds its own after the eigensolver), and
     /// the memory METIS freed on the pool thread is handed back to the system
-    /// ([`release_freed_memory`]), so the eigensolver's peak does not grow (1,728,092 ->
+    /// ([`mesh_io::heap::release_freed_memory`]), so the eigensolver's peak does not grow (1,728,092 ->
     /// 1,693,228 KiB of RSS in the same runs). `None` when the ordering fails: the eigensolver then orders
     /// the matrix itself and reports the problem.
     fn ensure_beside_ordering(
@@ -741,7 +741,7 @@ impl<'a> Run<'a> {
                 Ok(())
             },
         );
-        release_freed_memory();
+        mesh_io::heap::release_freed_memory();
         rest?;
         let (o, seconds) = side;
         // reported like a stage (`-v`, the timings), so that its time is not hidden in
@@ -891,20 +891,6 @@ fn field<'a>(a: &'a Artifact, m: &MeshInput, stage: &'static str) -> Result<&'a 
     }
 }
 
-/// Returns the heap memory freed so far to the operating system where the allocator
-/// keeps it (glibc's `malloc_trim`; a no-op elsewhere). glibc keeps what a thread freed in
-/// that thread's arena: after METIS's workspace was freed on a pool thread, the
-/// eigensolver's factor and basis came on top of it (1.77M vertices, spectral `segment`:
-/// peak RSS 1,839,064 KiB without the trim, 1,693,228 KiB with it).
-fn release_freed_memory() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: malloc_trim only returns free pages of the allocator's arenas to the
-    // system; it is thread-safe and touches no live allocation.
-    unsafe {
-        libc::malloc_trim(0);
-    }
-}
-
 fn curvature_key(m: &MeshInput) -> StageKey {
     key(Stage::Curvature, json!({}), vec![m.digest.clone()])
 }
@@ -920,6 +906,19 @@ fn curvature(cache: &Cache, m: &MeshInput) -> Result<(Artifact, bool)> {
     })
 }
 
+/// The affinity stage's computation (errors named for `stage`): the one place that makes
+/// the matrix, for the stage and for [`affinity_again`].
+fn affinity_matrix_of(
+    m: &MeshInput,
+    h: &Artifact,
+    sigma: f64,
+    stage: &'static str,
+) -> Result<affinity_spectra::SymCsr> {
+    let hf = field(h, m, stage)?;
+    affinity_spectra::affinity_matrix(&m.mesh, hf.channel(0), sigma)
+        .map_err(|e| Error::stage(&m.source, stage, e))
+}
+
 fn affinity_key(m: &MeshInput, h: &Artifact, sigma: f64) -> StageKey {
     key(
         Stage::Affinity,
@@ -931,9 +930,7 @@ fn affinity_key(m: &MeshInput, h: &Artifact, sigma: f64) -> StageKey {
 /// Stage `affinity`: the symmetrised affinity Laplacian (2.1)-(2.2).
 fn affinity(cache: &Cache, m: &MeshInput, h: &Artifact, sigma: f64) -> Result<(Artifact, bool)> {
     cache.get_or_compute(affinity_key(m, h, sigma), || {
-        let hf = field(h, m, "affinity")?;
-        let l = affinity_spectra::affinity_matrix(&m.mesh, hf.channel(0), sigma)
-            .map_err(|e| Error::stage(&m.source, "affinity", e))?;
+        let l = affinity_matrix_of(m, h, sigma, "affinity")?;
         Ok((
             Payload::Sparse(Sparse {
                 n: l.n,
@@ -963,7 +960,6 @@ fn affinity_again(
     sigma: f64,
     digest: &str,
 ) -> Result<affinity_spectra::SymCsr> {
-    let bad = |e: affinity_spectra::Error| Error::stage(&m.source, "spectra", e);
     if let Some(path) = cache.entry_path(&affinity_key(m, h, sigma).key()) {
         if let Ok(a) = Artifact::read(&path) {
             if let (true, Payload::Sparse(s)) = (a.header.digest == digest, a.payload) {
@@ -978,8 +974,7 @@ fn affinity_again(
             }
         }
     }
-    let hf = field(h, m, "spectra")?;
-    affinity_spectra::affinity_matrix(&m.mesh, hf.channel(0), sigma).map_err(bad)
+    affinity_matrix_of(m, h, sigma, "spectra")
 }
 
 /// Stage `spectra`: the `k` smallest non-trivial eigenpairs, vectors scaled to [-1, 1];

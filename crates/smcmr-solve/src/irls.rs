@@ -171,8 +171,7 @@ pub(crate) fn run_batch(
         // / 24.3 s padded); in single precision the block is always four or eight wide
         let single = precision == Precision::Single;
         let d = match (single, par) {
-            (true, false) => LANES,
-            (true, true) => LANES_LARGE,
+            (true, _) => lanes,
             (false, true) => active.len(),
             (false, false) => lanes_for(active.len()),
         };
