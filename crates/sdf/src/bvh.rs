@@ -37,6 +37,9 @@ use std::mem::MaybeUninit;
 /// documentation).
 pub const BARY_EPS: f32 = 1.0 / (1 << 20) as f32;
 
+mod packet8;
+pub use packet8::PACKET;
+
 const BINS: usize = 16;
 const MAX_LEAF: usize = 8;
 const STACK: usize = 192;

@@ -10,6 +10,7 @@
 //! `SDF(f)` is the [`crate::robust_mean::robust_mean`] of the counted lengths.
 //! Zero-area faces cast no rays.
 
+use crate::bvh::PACKET;
 use crate::cone::{cone_directions_into, vogel_disk};
 use crate::fill_missed::fill_missed;
 use crate::robust_mean::robust_mean;
@@ -191,10 +192,13 @@ impl<'a, T: Tracer> ConeCaster<'a, T> {
 
     /// Robust mean length of the counted rays of each cone (`None` for a `None` cone or
     /// when no ray counts); for cone `i` the triangles with `skip(i, tri)` are
-    /// transparent. Rays are cast sample-major (ray `j` of every cone, then ray `j + 1`):
-    /// neighbouring cones have similar axes, so consecutive rays run nearly parallel
-    /// through the same BVH nodes, which keeps them in cache. The result does not depend
-    /// on the order.
+    /// transparent. Rays are cast sample-major (ray `j` of every cone, then ray `j + 1`),
+    /// ray `j` of [`PACKET`] neighbouring cones as one packet
+    /// ([`Tracer::intersect_packet_skip`]): neighbouring cones have similar axes, so
+    /// their rays run nearly parallel through the same BVH nodes (the packets pay: the
+    /// sdf stage summed over a quarter of the benchmark 12.7 / 12.3 -> 11.6 / 11.0 s).
+    /// Each cone's lengths are kept in sample order, so the result depends neither on
+    /// the order nor on the packets.
     pub(crate) fn cast_batch(
         &self,
         cones: &[Option<Cone>],
@@ -216,18 +220,32 @@ impl<'a, T: Tracer> ConeCaster<'a, T> {
                 s.dirs[i * r..(i + 1) * r].copy_from_slice(&one);
             }
         }
+        // sample j of the cones, in packets of neighbouring cones (coherent rays)
+        let live: Vec<usize> = (0..m).filter(|&i| cones[i].is_some()).collect();
+        let (mut origins, mut dirs) = ([[0.0; 3]; PACKET], [[0.0; 3]; PACKET]);
+        let mut hits = [None; PACKET];
         for j in 0..r {
-            for (i, c) in cones.iter().enumerate() {
-                let Some(c) = c else { continue };
-                let d = s.dirs[i * r + j];
-                if let Some(h) = self
-                    .bvh
-                    .intersect_skip(c.origin, d, self.tmax, |t| skip(i, t))
-                {
-                    let hn = self.crosses[h.tri as usize];
-                    if dot(d, hn) > 0.0 {
-                        s.lens[i * r + s.counts[i]] = h.t;
-                        s.counts[i] += 1;
+            for group in live.chunks(PACKET) {
+                let k = group.len();
+                for (l, &i) in group.iter().enumerate() {
+                    origins[l] = cones[i].map_or([0.0; 3], |c| c.origin);
+                    dirs[l] = s.dirs[i * r + j];
+                }
+                self.bvh.intersect_packet_skip(
+                    &origins[..k],
+                    &dirs[..k],
+                    self.tmax,
+                    |l, t| skip(group[l], t),
+                    &mut hits[..k],
+                );
+                for (l, &i) in group.iter().enumerate() {
+                    if let Some(h) = hits[l] {
+                        let d = dirs[l];
+                        let hn = self.crosses[h.tri as usize];
+                        if dot(d, hn) > 0.0 {
+                            s.lens[i * r + s.counts[i]] = h.t;
+                            s.counts[i] += 1;
+                        }
                     }
                 }
             }

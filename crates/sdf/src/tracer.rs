@@ -20,6 +20,28 @@ pub trait Tracer: Sync {
         skip: F,
     ) -> Option<Hit>;
 
+    /// [`Tracer::intersect_skip`] for each ray `origins[l] + t dirs[l]` into `out[l]`,
+    /// ignoring for ray `l` every triangle `tri` with `skip(l, tri)`. The default casts
+    /// the rays one at a time; [`Bvh`] traces them in packets (same hits, see
+    /// [`Bvh::intersect_packet_skip`]). Callers pass coherent rays (nearby origins,
+    /// similar directions) for the packets to pay.
+    ///
+    /// # Panics
+    /// If `origins`, `dirs` and `out` differ in length.
+    fn intersect_packet_skip<F: Fn(usize, u32) -> bool>(
+        &self,
+        origins: &[[f64; 3]],
+        dirs: &[[f64; 3]],
+        tmax: f64,
+        skip: F,
+        out: &mut [Option<Hit>],
+    ) {
+        assert!(origins.len() == dirs.len() && dirs.len() == out.len());
+        for (l, ((&o, &d), h)) in origins.iter().zip(dirs).zip(out.iter_mut()).enumerate() {
+            *h = self.intersect_skip(o, d, tmax, |t| skip(l, t));
+        }
+    }
+
     /// `(min, max)` bounding box of the triangles, mesh units; `None` when there are none.
     fn bounds(&self) -> Option<([f64; 3], [f64; 3])>;
 
@@ -44,6 +66,17 @@ impl Tracer for Bvh {
         skip: F,
     ) -> Option<Hit> {
         Bvh::intersect_skip(self, origin, dir, tmax, skip)
+    }
+
+    fn intersect_packet_skip<F: Fn(usize, u32) -> bool>(
+        &self,
+        origins: &[[f64; 3]],
+        dirs: &[[f64; 3]],
+        tmax: f64,
+        skip: F,
+        out: &mut [Option<Hit>],
+    ) {
+        Bvh::intersect_packet_skip(self, origins, dirs, tmax, skip, out)
     }
 
     fn bounds(&self) -> Option<([f64; 3], [f64; 3])> {

@@ -334,3 +334,51 @@ fn bad_input_is_an_error() {
         None
     );
 }
+
+/// The BVH as a [`sdf::Tracer`] without its packets: the trait's default casts the rays
+/// of a packet one at a time.
+struct OneByOne<'a>(&'a Bvh);
+
+impl sdf::Tracer for OneByOne<'_> {
+    fn intersect_skip<F: Fn(u32) -> bool>(
+        &self,
+        origin: [f64; 3],
+        dir: [f64; 3],
+        tmax: f64,
+        skip: F,
+    ) -> Option<sdf::Hit> {
+        self.0.intersect_skip(origin, dir, tmax, skip)
+    }
+    fn bounds(&self) -> Option<([f64; 3], [f64; 3])> {
+        self.0.bounds()
+    }
+    fn face_order(&self) -> &[u32] {
+        self.0.leaf_order()
+    }
+}
+
+/// The SDF cast in ray packets is the SDF cast ray by ray, bit for bit, per vertex and
+/// per face: on the test shapes and on benchmark mesh 1 (when the benchmark is present).
+#[test]
+fn packets_give_the_sdf_of_single_rays() {
+    let (v, f) = icosphere(1.0, [0.0; 3], 3);
+    let (v2, f2) = grid_box([-0.3, -0.3, -0.3], [0.4, 0.2, 0.5], 4);
+    let mut meshes = vec![
+        Mesh::from_triangles(v.clone(), f.clone()).unwrap(),
+        join(&[(v, f), (v2, f2)]),
+    ];
+    if let Some(dir) = common::psb() {
+        meshes.push(mesh_io::read(&dir.join("off/1.off")).expect("PSB mesh 1"));
+    }
+    let params = SdfParams::default();
+    for mesh in &meshes {
+        let bvh = Bvh::new(mesh);
+        let one = OneByOne(&bvh);
+        let a = sdf::vertex_sdf_with(mesh, &bvh, &params).unwrap();
+        let b = sdf::vertex_sdf_with(mesh, &one, &params).unwrap();
+        assert_eq!(a, b, "vertex SDF, {} vertices", mesh.vertices.len());
+        let a = sdf::face_sdf_with(mesh, &bvh, &params).unwrap();
+        let b = sdf::face_sdf_with(mesh, &one, &params).unwrap();
+        assert_eq!(a, b, "face SDF, {} faces", mesh.triangles.len());
+    }
+}
