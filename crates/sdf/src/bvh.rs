@@ -422,16 +422,32 @@ impl Bvh {
             ],
             [dir[0] as f32, dir[1] as f32, dir[2] as f32],
         );
-        let mut best = tmax.min(f32::MAX as f64) as f32;
+        let best = tmax.min(f32::MAX as f64) as f32;
+        self.closest_from(0, 0, &ray, best, &skip)
+            .map(|(t, tri)| Hit { t: t as f64, tri })
+    }
+
+    /// The closest non-skipped hit `(t, triangle)` below `best` in the subtree of child
+    /// code `c` (an inner node, or a leaf of `n` packets; `(0, 0)` is the root): the
+    /// traversal of [`Bvh::intersect_skip`].
+    #[inline(always)]
+    fn closest_from(
+        &self,
+        c: u32,
+        n: u32,
+        ray: &Ray,
+        best: f32,
+        skip: &impl Fn(u32) -> bool,
+    ) -> Option<(f32, u32)> {
+        let (mut c, mut n, mut best) = (c, n, best);
         let mut best_id = u32::MAX;
         // deferred children: (child code, count, entry distance)
         let mut stack = [const { MaybeUninit::<(u32, u32, f32)>::uninit() }; STACK];
         let mut sp = 0usize;
         // current subtree: inner node index, or LEAF | first packet with `n` packets
-        let (mut c, mut n) = (0u32, 0u32);
         loop {
             if c & LEAF != 0 {
-                if let Some((t, id)) = self.leaf_hit(c, n, &ray, best, &skip) {
+                if let Some((t, id)) = self.leaf_hit(c, n, ray, best, skip) {
                     best = t;
                     best_id = id;
                 }
@@ -456,7 +472,7 @@ impl Bvh {
                     if sp < STACK {
                         stack[sp] = MaybeUninit::new(h);
                         sp += 1;
-                    } else if let Some(r) = self.sub_query(h.0, h.1, &ray, best, &skip) {
+                    } else if let Some(r) = self.sub_query(h.0, h.1, ray, best, skip) {
                         best = r.0;
                         best_id = r.1;
                     }
@@ -484,7 +500,7 @@ impl Bvh {
                         if sp < STACK {
                             stack[sp] = MaybeUninit::new(h);
                             sp += 1;
-                        } else if let Some(r) = self.sub_query(h.0, h.1, &ray, best, &skip) {
+                        } else if let Some(r) = self.sub_query(h.0, h.1, ray, best, skip) {
                             // stack full (tree deeper than about 60, pathological input)
                             best = r.0;
                             best_id = r.1;
@@ -497,14 +513,7 @@ impl Bvh {
             // pop the nearest deferred subtree the current best hit does not exclude
             loop {
                 if sp == 0 {
-                    return if best_id == u32::MAX {
-                        None
-                    } else {
-                        Some(Hit {
-                            t: best as f64,
-                            tri: best_id,
-                        })
-                    };
+                    return (best_id != u32::MAX).then_some((best, best_id));
                 }
                 sp -= 1;
                 // SAFETY: every entry below the stack pointer was written by a push above

@@ -196,7 +196,7 @@ impl<'a, T: Tracer> ConeCaster<'a, T> {
     /// ray `j` of [`PACKET`] neighbouring cones as one packet
     /// ([`Tracer::intersect_packet_skip`]): neighbouring cones have similar axes, so
     /// their rays run nearly parallel through the same BVH nodes (the packets pay: the
-    /// sdf stage summed over a quarter of the benchmark 12.7 / 12.3 -> 11.6 / 11.0 s).
+    /// sdf stage summed over a quarter of the benchmark 12.3 / 13.6 -> 10.1 / 10.6 s).
     /// Each cone's lengths are kept in sample order, so the result depends neither on
     /// the order nor on the packets.
     pub(crate) fn cast_batch(

@@ -9,6 +9,14 @@
 //! where a single ray's are one dependency chain. It pays when the rays are coherent:
 //! the SDF casts the same cone sample from eight neighbouring vertices (neighbouring in
 //! the BVH's leaf order), whose rays leave from nearby points in nearby directions.
+//! They still part ways below the top of the tree (mesh 317: 51 node visits per packet
+//! with 3.3 of 8 lanes active, 26 leaf visits with 1.7), so a subtree that only one lane
+//! enters goes to that ray's own traversal (`Bvh::closest_from`: four boxes or four
+//! triangles per SSE test, nothing to mask). Per-vertex SDF of PSB meshes 317 / 101 /
+//! 21 / 281 on one thread, best of five, two rounds alternating binaries: single rays
+//! 0.710-0.791 / 0.120-0.141 / 0.278-0.345 / 0.545-0.685 s; packets with the handoff
+//! 0.482-0.512 / 0.098-0.099 / 0.208-0.212 / 0.454-0.463 s (packets without it: about
+//! the single rays' time on 317, 0.794 s).
 //!
 //! Every per-lane quantity is the single-ray arithmetic of [`Bvh::intersect_skip`]
 //! (`Ray::slab4`, `Ray::moller_trumbore4`) in the same operations and order, so each
@@ -96,14 +104,16 @@ impl Bvh {
         let mut ids = [u32::MAX; PACKET];
         let mut live = 0u32;
         let tmax32 = tmax.min(f32::MAX as f64) as f32;
+        let mut rays: [Ray; PACKET] = std::array::from_fn(|_| Ray::new([0.0; 3], [1.0, 0.0, 0.0]));
         for l in 0..m {
             if !ray_is_valid(origins[l], dirs[l], tmax) {
                 continue;
             }
-            let ray = Ray::new(
+            rays[l] = Ray::new(
                 [0, 1, 2].map(|k| (origins[l][k] - self.center[k]) as f32),
                 dirs[l].map(|x| x as f32),
             );
+            let ray = &rays[l];
             for k in 0..3 {
                 o[k][l] = ray.o[k];
                 d[k][l] = ray.d[k];
@@ -115,6 +125,7 @@ impl Bvh {
         }
         if live != 0 {
             let mut p = Lanes {
+                rays,
                 o: [_mm256_setzero_ps(); 3],
                 d: [_mm256_setzero_ps(); 3],
                 inv: [_mm256_setzero_ps(); 3],
@@ -172,7 +183,17 @@ impl Bvh {
         // current subtree and the lanes that enter it
         let (mut c, mut n, mut act) = (0u32, 0u32, live);
         loop {
-            if c & LEAF != 0 {
+            if act & (act - 1) == 0 {
+                // one lane left in this subtree: its own ray's traversal (four boxes or
+                // four triangles per test, no lanes to mask)
+                let l = act.trailing_zeros() as usize;
+                if let Some((t, id)) = self.closest_from(c, n, &p.rays[l], best[l], &|t| skip(l, t))
+                {
+                    best[l] = t;
+                    ids[l] = id;
+                    bestv = _mm256_loadu_ps(best.as_ptr());
+                }
+            } else if c & LEAF != 0 {
                 if self.leaf_avx2(c, n, p, act, best, ids, skip) {
                     bestv = _mm256_loadu_ps(best.as_ptr());
                 }
@@ -347,9 +368,11 @@ impl Bvh {
     }
 }
 
-/// A packet's rays in the BVH's centred frame, one ray per lane (see `Ray`).
+/// A packet's rays in the BVH's centred frame, one ray per lane (see `Ray`), and the
+/// rays themselves for the single-ray traversal.
 #[cfg(target_arch = "x86_64")]
 struct Lanes {
+    rays: [Ray; PACKET],
     o: [std::arch::x86_64::__m256; 3],
     d: [std::arch::x86_64::__m256; 3],
     inv: [std::arch::x86_64::__m256; 3],
