@@ -27,6 +27,7 @@
 
 use super::{Bvh, Hit, Node4, Ray, EMPTY, LEAF, STACK};
 use crate::tracer::ray_is_valid;
+use std::mem::MaybeUninit;
 
 /// Rays per packet: the lanes of an AVX2 `f32` vector.
 pub const PACKET: usize = 8;
@@ -157,7 +158,8 @@ impl Bvh {
 
     /// The packet traversal: per lane, the closest non-skipped hit below `best[l]` into
     /// `best[l]`, `ids[l]` (untouched for a lane without one); `live` are the active
-    /// lanes. Returns `false` if the stack overflowed (the results are then incomplete).
+    /// lanes. Returns `false` if more than `cap` subtrees had to be deferred (the results
+    /// are then incomplete).
     ///
     /// # Safety
     /// The CPU must support AVX2.
@@ -178,7 +180,8 @@ impl Bvh {
         let mut bestv = _mm256_loadu_ps(best.as_ptr());
         // deferred children: child code, packet count, per-lane entry distance (+inf for
         // the lanes that miss the child's box)
-        let mut stack = [(0u32, 0u32, [0.0f32; PACKET]); STACK];
+        // uninitialised: zeroing its 7.7 KB for every packet showed as memset in perf
+        let mut stack = [const { MaybeUninit::<(u32, u32, [f32; PACKET])>::uninit() }; STACK];
         let mut sp = 0usize;
         // current subtree and the lanes that enter it
         let (mut c, mut n, mut act) = (0u32, 0u32, live);
@@ -241,7 +244,7 @@ impl Bvh {
                         }
                         let mut t = [0.0f32; PACKET];
                         _mm256_storeu_ps(t.as_mut_ptr(), h.2);
-                        stack[sp] = (h.0, h.1, t);
+                        stack[sp] = MaybeUninit::new((h.0, h.1, t));
                         sp += 1;
                     }
                     (c, n, act) = (hit[nh - 1].0, hit[nh - 1].1, hit[nh - 1].3);
@@ -255,7 +258,8 @@ impl Bvh {
                     return true;
                 }
                 sp -= 1;
-                let (pc, pn, t) = stack[sp];
+                // SAFETY: every entry below the stack pointer was written by a push above
+                let (pc, pn, t) = stack[sp].assume_init();
                 let t = _mm256_loadu_ps(t.as_ptr());
                 let need = _mm256_movemask_ps(_mm256_cmp_ps::<_CMP_LE_OQ>(t, bestv)) as u32;
                 if need != 0 {
