@@ -4,7 +4,9 @@
 # K = k_mode, default lambda 0.26, 25 rays; one process per mesh, two at a time on 2 cores)
 # against `smcmr psb` (all cores) in the spectral and sdf modes without the crease
 # refinement (as the issues measured them) and in the default mode (spectral+sdf, crease
-# refinement), each from scratch. Prints wall seconds and the ratios.
+# refinement), each from scratch twice: the segmentation alone (`--no-eval`, the work
+# CGAL's run does) and scored against the human segmentations (which CGAL's time does not
+# include). Prints wall seconds, both ratios and the scores.
 #
 # usage: benches/psb_vs_cgal.sh [IDS_FILE]      (default: all ids of meshes.tsv)
 # needs: libcgal-dev libgmp-dev libmpfr-dev libboost-dev for the CGAL program
@@ -32,17 +34,25 @@ t0=$(now)
 sh "$SHARED/tools/cgal_sdf/run_psb.sh" "$CGAL_BIN" "$PSB/off" "$OUT/k.tsv" "$IDS" "$OUT/cgal" "$JOBS" 0.26
 t1=$(now); mark
 idlist=$(paste -sd, "$IDS")
+# each mode twice, from scratch: first the segmentation alone (`--no-eval`: what CGAL's
+# run does, like for like), then the same run scored (as the issues measured it)
+run_mode() { # name, then the mode's flags
+    name=$1; shift
+    "$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --no-eval "$@" -o "$OUT/$name-noeval" > "$OUT/$name-noeval.txt"
+    now >> "$OUT/t.txt"; mark
+    "$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" "$@" -o "$OUT/$name" > "$OUT/$name.txt"
+    now >> "$OUT/t.txt"; mark
+}
+now > "$OUT/t.txt"
 # the two single modes as the issues measured them (before the crease refinement)
-"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature spectral --refine none -o "$OUT/spectral" > "$OUT/spectral.txt"
-t2=$(now); mark
-"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" --feature sdf --refine none -o "$OUT/sdf" > "$OUT/sdf.txt"
-t3=$(now); mark
-# the default mode, from scratch (no cache shared with the two runs above)
-"$ROOT/target/release/smcmr" -q psb --psb "$PSB" --ids "$idlist" -o "$OUT/default" > "$OUT/default.txt"
-t4=$(now); mark
-python3 - "$t0" "$t1" "$t2" "$t3" "$t4" "$OUT" <<'PY'
+run_mode spectral --feature spectral --refine none
+run_mode sdf --feature sdf --refine none
+# the default mode
+run_mode default
+python3 - "$t0" "$t1" "$OUT" <<'PY2'
 import sys, glob
-t0, t1, t2, t3, t4 = map(float, sys.argv[1:6]); out = sys.argv[6]
+t0, t1 = map(float, sys.argv[1:3]); out = sys.argv[3]
+t = [float(l) for l in open(out + "/t.txt")]
 cpu = 0.0
 for f in glob.glob(out + "/cgal/logs/*.out"):
     parts = open(f).read().split()
@@ -50,12 +60,14 @@ for f in glob.glob(out + "/cgal/logs/*.out"):
         cpu += float(parts[2]) + float(parts[3]) + sum(float(x) for x in parts[4].split(","))
 cgal = t1 - t0
 print(f"CGAL: {cgal:.1f} s wall on the cores given ({cpu:.1f} s CPU summed)")
-for name, a, b in (("spectral", t1, t2), ("sdf", t2, t3), ("default", t3, t4)):
-    print(f"smcmr {name}: {b - a:.1f} s wall; CGAL wall / ours = {cgal / (b - a):.2f}x; CGAL CPU sum / our wall = {cpu / (b - a):.2f}x")
+for i, name in enumerate(("spectral", "sdf", "default")):
+    seg = t[2 * i + 1] - t[2 * i]
+    scored = t[2 * i + 2] - t[2 * i + 1]
+    print(f"smcmr {name}: segmentation alone {seg:.1f} s wall, CGAL wall / ours = {cgal / seg:.2f}x; "
+          f"with scoring {scored:.1f} s wall, {cgal / scored:.2f}x (CGAL CPU sum / our wall: {cpu / seg:.2f}x, {cpu / scored:.2f}x)")
     print("   ", open(f"{out}/{name}.txt").read().strip())
-print(f"default / (spectral + sdf) wall = {(t4 - t3) / (t3 - t1):.2f}")
 marks = [list(map(float, l.split())) for l in open(out + "/marks.txt")]
 steal = [100 * (b[1] - a[1]) / max(b[2] - a[2], 1) for a, b in zip(marks, marks[1:])]
-print("hypervisor steal (% of CPU time): " + ", ".join(
-    f"{n} {s:.0f}" for n, s in zip(("CGAL", "spectral", "sdf", "default"), steal)))
-PY
+names = ["CGAL"] + [f"{m}{s}" for m in ("spectral", "sdf", "default") for s in (" alone", " scored")]
+print("hypervisor steal (% of CPU time): " + ", ".join(f"{n} {v:.0f}" for n, v in zip(names, steal)))
+PY2
