@@ -171,7 +171,9 @@ impl Stage {
             // 6: from 200k vertices the separate mode's CG in single precision too, four
             // channels per vector (rounding-level differences there; smaller meshes
             // unchanged: 1.77M vertices, 3,093 of 3.55M faces relabelled)
-            Stage::Solve => 6,
+            // 7: the logged J's penalty as (g + eps^2) b from the b the coefficients use
+            // (J within an ulp per term; u and every label unchanged)
+            Stage::Solve => 7,
             // 2: from 200k vertices k-means restarts on a subsample, then one full Lloyd
             // (a different local optimum there; smaller meshes unchanged)
             Stage::Cluster => 2,

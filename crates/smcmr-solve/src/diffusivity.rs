@@ -24,7 +24,18 @@ pub(crate) fn lagged_b_into(m: &Model<'_>, g: &[f64], b: &mut [f64]) {
         return;
     }
     for (bl, &gl) in b.iter_mut().zip(g) {
-        *bl = (gl + e2).powf(q);
+        *bl = lagged_b(gl, e2, q);
+    }
+}
+
+/// One vertex's `b = (g + e2)^q` (`e2 = eps^2`, `q = (p - 2) / 2`, 1 for `q = 0`): the
+/// one formula [`lagged_b_into`] and the energy evaluate, so that they give its bits.
+#[inline(always)]
+pub(crate) fn lagged_b(g: f64, e2: f64, q: f64) -> f64 {
+    if q == 0.0 {
+        1.0
+    } else {
+        (g + e2).powf(q)
     }
 }
 
@@ -42,11 +53,16 @@ pub(crate) fn lagged_coefficients_into(
     lagged_coefficients_from_g(m, g, b, a);
 }
 
-/// [`lagged_coefficients_into`] from `g = |grad_w u|^2` already computed at `u` (as
-/// [`crate::energy::energy_of`] leaves it): the same values, one pass over the entries
-/// less.
+/// [`lagged_coefficients_into`] from `g = |grad_w u|^2` already computed at `u`: the
+/// same values, one pass over the entries less.
 pub(crate) fn lagged_coefficients_from_g(m: &Model<'_>, g: &[f64], b: &mut [f64], a: &mut [f64]) {
     lagged_b_into(m, g, b);
+    lagged_coefficients_from_b(m, b, a);
+}
+
+/// The coefficients from `b` already computed at `u` (as [`crate::energy::energy_and_b_of`]
+/// leaves it): the values of [`lagged_coefficients_into`], without its `pow` per vertex.
+pub(crate) fn lagged_coefficients_from_b(m: &Model<'_>, b: &[f64], a: &mut [f64]) {
     let off = &m.graph.offsets;
     let nb = &m.graph.neighbors;
     for l in 0..m.n() {
@@ -85,9 +101,9 @@ impl Scratch {
         lagged_coefficients_into(m, u, &mut self.g, &mut self.b, &mut self.a);
     }
 
-    /// Fills `a` with the lagged coefficients at the `u` whose `|grad_w u|^2` is in `g`.
-    pub fn coefficients_from_g(&mut self, m: &Model<'_>) {
-        lagged_coefficients_from_g(m, &self.g, &mut self.b, &mut self.a);
+    /// Fills `a` with the lagged coefficients at the `u` whose `b` is in `b`.
+    pub fn coefficients_from_b(&mut self, m: &Model<'_>) {
+        lagged_coefficients_from_b(m, &self.b, &mut self.a);
     }
 }
 

@@ -62,6 +62,19 @@ pub(crate) fn residual_of(m: &Model<'_>, u: &[f64], s: &mut Scratch) -> f64 {
     norm(&out)
 }
 
+/// [`stationarity_residual`] from `b` already computed at `u` (as
+/// [`crate::energy::energy_and_b_of`] leaves it): the bits of [`residual_of`] without its
+/// pass for `g` and its `pow` per vertex. `a` is scratch of #entries.
+pub(crate) fn residual_from_b(m: &Model<'_>, u: &[f64], b: &[f64], a: &mut [f64]) -> f64 {
+    crate::diffusivity::lagged_coefficients_from_b(m, b, a);
+    let mut out = vec![0.0; m.n()];
+    apply_system(m, a, u, &mut out);
+    for (o, &f) in out.iter_mut().zip(m.f) {
+        *o -= f;
+    }
+    norm(&out)
+}
+
 /// Euclidean norm.
 pub(crate) fn norm(x: &[f64]) -> f64 {
     x.iter().map(|v| v * v).sum::<f64>().sqrt()

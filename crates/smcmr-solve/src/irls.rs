@@ -5,7 +5,8 @@ use crate::block_cg::{pcg_block, Coefs};
 use crate::block_cg_f32::{pcg_block8, pcg_block_f32, LANES, LANES_LARGE};
 use crate::cg::pcg;
 use crate::diffusivity::{lagged_b_into, lagged_coefficient, Scratch};
-use crate::energy::energy_of;
+use crate::energy::{energy_and_b_of, energy_of};
+use crate::gradient::residual_from_b;
 use crate::model::Model;
 use crate::solve::{rel_change, ChannelLog};
 use crate::variation::local_variation_sq_into;
@@ -33,24 +34,34 @@ pub(crate) fn run(
     let mut s = Scratch::new(m);
     let mut u = m.f.to_vec();
     let mut prev = u.clone();
-    let mut log = ChannelLog::start(m.eps, energy_of(m, &u, &mut s.g));
+    let mut log = ChannelLog::start(m.eps, energy_and_b_of(m, &u, &mut s.g, &mut s.b));
     for k in 0..outer {
-        // s.g holds |grad_w u|^2 at u: from the energy of u^0 = f, then from `record`'s
-        s.coefficients_from_g(m);
+        // s.b holds b at u: from the energy of u^0 = f, then from `record`'s
+        s.coefficients_from_b(m);
         prev.copy_from_slice(&u);
         let (steps, cg_rel) = pcg(m, &s.a, m.f, &mut u, cg_max, params.cg_tol);
-        let rc = record(m, &u, &prev, &mut s.g, &mut log, k, steps, cg_rel)?;
+        let rc = record(
+            m,
+            &u,
+            &prev,
+            &mut s.g,
+            Some(&mut s.b),
+            &mut log,
+            k,
+            steps,
+            cg_rel,
+        )?;
         if rc < params.tol {
             break;
         }
     }
-    log.residual = crate::gradient::residual_of(m, &u, &mut s);
+    log.residual = residual_from_b(m, &u, &s.b, &mut s.a);
     Ok((u, log))
 }
 
 /// Logs outer iteration `k` (0-based) of one channel: `J(u)`, the relative change from
 /// `prev`, the CG steps and residual; returns the relative change. `g` is scratch of
-/// length n.
+/// length n; with `b` (length n) the lagged `b` at `u` is left there.
 ///
 /// # Errors
 /// [`Error::Numerical`] if `J(u)` or the change is not finite.
@@ -60,13 +71,17 @@ fn record(
     u: &[f64],
     prev: &[f64],
     g: &mut [f64],
+    b: Option<&mut [f64]>,
     log: &mut ChannelLog,
     k: usize,
     steps: usize,
     cg_rel: f64,
 ) -> Result<f64, Error> {
     let rc = rel_change(u, prev);
-    let j = energy_of(m, u, g);
+    let j = match b {
+        Some(b) => energy_and_b_of(m, u, g, b),
+        None => energy_of(m, u, g),
+    };
     if !(j.is_finite() && rc.is_finite()) {
         return Err(Error::numerical(format!(
             "IRLS iterate became non-finite at iteration {}",
@@ -142,22 +157,25 @@ pub(crate) fn run_batch(
     let mut s = Scratch::new(m0);
     let mut u: Vec<Vec<f64>> = ms.iter().map(|m| m.f.to_vec()).collect();
     let mut prev = vec![0.0; n];
-    // per channel |grad_w u|^2 at its current iterate, as the energy leaves it (the
-    // sequential path's coefficients start from it)
-    let mut gs: Vec<Vec<f64>> = vec![vec![0.0; n]; if par { 0 } else { ms.len() }];
+    // per channel the lagged b at its current iterate, as the energy leaves it (the
+    // sequential path's coefficients come from it)
+    let mut bv: Vec<Vec<f64>> = vec![vec![0.0; n]; if par { 0 } else { ms.len() }];
     let mut logs: Vec<ChannelLog> = ms
         .iter()
         .zip(&u)
         .enumerate()
         .map(|(c, (m, uc))| {
-            let g = if par { &mut s.g } else { &mut gs[c] };
-            ChannelLog::start(m.eps, energy_of(m, uc, g))
+            let j = if par {
+                energy_of(m, uc, &mut s.g)
+            } else {
+                energy_and_b_of(m, uc, &mut s.g, &mut bv[c])
+            };
+            ChannelLog::start(m.eps, j)
         })
         .collect();
     let mut active: Vec<usize> = (0..ms.len()).collect();
     let (mut a, mut xb, mut fb) = (Vec::new(), Vec::new(), Vec::new());
     let mut a32: Vec<f32> = Vec::new();
-    let mut bs: Vec<Vec<f64>> = Vec::new();
     let (mut a8, mut x8, mut f8): (Vec<f32>, Vec<f32>, Vec<f32>) =
         (Vec::new(), Vec::new(), Vec::new());
     for k in 0..outer {
@@ -205,10 +223,10 @@ pub(crate) fn run_batch(
                 block_coefficients_par(ms, &active, d, &u, &mut a32, &mut xb, &mut fb);
             }
             (true, false) => {
-                pack_block(ms, &active, &gs, &u, d, &mut bs, &mut a8, &mut x8, &mut f8);
+                pack_block(ms, &active, &bv, &u, d, &mut a8, &mut x8, &mut f8);
             }
             (false, false) => {
-                pack_block(ms, &active, &gs, &u, d, &mut bs, &mut a, &mut xb, &mut fb);
+                pack_block(ms, &active, &bv, &u, d, &mut a, &mut xb, &mut fb);
             }
         }
         let st = if single && par {
@@ -259,7 +277,8 @@ pub(crate) fn run_batch(
                     **uc = next;
                     let mut g = vec![0.0; n];
                     let (steps, cg_rel) = (st.steps[*slot], st.rel_residual[*slot]);
-                    record(&ms[*c], uc, &prev, &mut g, lc, k, steps, cg_rel).map(|rc| (*c, rc))
+                    record(&ms[*c], uc, &prev, &mut g, None, lc, k, steps, cg_rel)
+                        .map(|rc| (*c, rc))
                 })
                 .collect();
             for r in rcs {
@@ -285,7 +304,8 @@ pub(crate) fn run_batch(
                     &ms[c],
                     &u[c],
                     &prev,
-                    &mut gs[c],
+                    &mut s.g,
+                    Some(&mut bv[c]),
                     &mut logs[c],
                     k,
                     steps,
@@ -303,8 +323,13 @@ pub(crate) fn run_batch(
         .iter()
         .zip(u)
         .zip(logs)
-        .map(|((m, uc), mut log)| {
-            log.residual = crate::gradient::residual_of(m, &uc, &mut s);
+        .enumerate()
+        .map(|(c, ((m, uc), mut log))| {
+            log.residual = if par {
+                crate::gradient::residual_of(m, &uc, &mut s)
+            } else {
+                residual_from_b(m, &uc, &bv[c], &mut s.a)
+            };
             (uc, log)
         })
         .collect())
@@ -341,38 +366,32 @@ impl Lane for f32 {
 }
 
 /// The sequential path's packing: the lagged coefficients of the `active` channels from
-/// their `|grad_w u|^2` in `gs` into the edge-major block `a` (`a[e * d + slot]`), their
-/// iterates and data into the vertex-major `x` and `f` (`x[l * d + slot]`), in one pass
-/// over the entries for every channel (`bs` is scratch); padding lanes are left as they
+/// their `b` in `bv` (indexed by channel) into the edge-major block `a` (`a[e * d +
+/// slot]`), their iterates and data into the vertex-major `x` and `f` (`x[l * d + slot]`),
+/// in one pass over the entries for every channel; padding lanes are left as they
 /// are. Each value is [`lagged_coefficient`]'s, so the `f64` block has the bits of
 /// [`crate::diffusivity::lagged_coefficients_into`] and the `f32` block their rounding.
 #[allow(clippy::too_many_arguments)]
 fn pack_block<T: Lane>(
     ms: &[Model<'_>],
     active: &[usize],
-    gs: &[Vec<f64>],
+    bv: &[Vec<f64>],
     u: &[Vec<f64>],
     d: usize,
-    bs: &mut Vec<Vec<f64>>,
     a: &mut [T],
     x: &mut [T],
     f: &mut [T],
 ) {
     let graph = ms[active[0]].graph;
     let n = graph.n_vertices();
-    bs.resize(active.len(), Vec::new());
-    for (slot, &c) in active.iter().enumerate() {
-        bs[slot].resize(n, 0.0);
-        lagged_b_into(&ms[c], &gs[c], &mut bs[slot]);
-    }
     let off = &graph.offsets;
     let nb = &graph.neighbors;
     for l in 0..n {
         for e in off[l]..off[l + 1] {
             let j = nb[e] as usize;
             let ae = &mut a[e * d..e * d + active.len()];
-            for ((slot, &c), v) in active.iter().enumerate().zip(ae.iter_mut()) {
-                *v = T::of(lagged_coefficient(&ms[c], &bs[slot], e, l, j));
+            for (&c, v) in active.iter().zip(ae.iter_mut()) {
+                *v = T::of(lagged_coefficient(&ms[c], &bv[c], e, l, j));
             }
         }
         for (slot, &c) in active.iter().enumerate() {
