@@ -91,7 +91,8 @@ mod tests {
                 p,
                 ..SolveParams::default()
             };
-            let w = crate::weights::edge_weights_unchecked(&g, &[f.clone()], params.sigma);
+            let w =
+                crate::weights::edge_weights_unchecked(&g, std::slice::from_ref(&f), params.sigma);
             let m = Model::new_unchecked(&g, &w, &f, None, &params);
             let mut gs = vec![0.0; n];
             let j = energy_of(&m, &u, &mut gs);
