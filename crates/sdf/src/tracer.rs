@@ -36,10 +36,7 @@ pub trait Tracer: Sync {
         skip: F,
         out: &mut [Option<Hit>],
     ) {
-        assert!(origins.len() == dirs.len() && dirs.len() == out.len());
-        for (l, ((&o, &d), h)) in origins.iter().zip(dirs).zip(out.iter_mut()).enumerate() {
-            *h = self.intersect_skip(o, d, tmax, |t| skip(l, t));
-        }
+        one_ray_at_a_time(self, origins, dirs, tmax, skip, out)
     }
 
     /// `(min, max)` bounding box of the triangles, mesh units; `None` when there are none.
@@ -49,6 +46,32 @@ pub trait Tracer: Sync {
     /// close in space (rays cast in this order stay cache-friendly; the SDF values do not
     /// depend on it).
     fn face_order(&self) -> &[u32];
+}
+
+/// [`Tracer::intersect_packet_skip`] by single rays: `out[l]` is `t`'s
+/// [`Tracer::intersect_skip`] of ray `l` (the trait's default, and [`Bvh`]'s way without
+/// AVX2 or when a packet's stack overflows).
+///
+/// # Panics
+/// If `origins`, `dirs` and `out` differ in length.
+pub(crate) fn one_ray_at_a_time<T: Tracer + ?Sized>(
+    t: &T,
+    origins: &[[f64; 3]],
+    dirs: &[[f64; 3]],
+    tmax: f64,
+    skip: impl Fn(usize, u32) -> bool,
+    out: &mut [Option<Hit>],
+) {
+    assert!(
+        origins.len() == dirs.len() && dirs.len() == out.len(),
+        "intersect_packet_skip: {} origins, {} directions, {} outputs",
+        origins.len(),
+        dirs.len(),
+        out.len()
+    );
+    for (l, ((&o, &d), h)) in origins.iter().zip(dirs).zip(out.iter_mut()).enumerate() {
+        *h = t.intersect_skip(o, d, tmax, |tri| skip(l, tri));
+    }
 }
 
 /// Whether a ray can hit anything: finite origin and direction, non-zero direction,

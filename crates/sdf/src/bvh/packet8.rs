@@ -26,7 +26,7 @@
 //! another order, report the other of the two (the single ray keeps the first found).
 
 use super::{Bvh, Hit, Node4, Ray, EMPTY, LEAF, STACK};
-use crate::tracer::ray_is_valid;
+use crate::tracer::{one_ray_at_a_time, ray_is_valid};
 use std::mem::MaybeUninit;
 
 /// Rays per packet: the lanes of an AVX2 `f32` vector.
@@ -50,13 +50,7 @@ impl Bvh {
         skip: impl Fn(usize, u32) -> bool,
         out: &mut [Option<Hit>],
     ) {
-        assert!(
-            origins.len() == dirs.len() && dirs.len() == out.len(),
-            "intersect_packet_skip: {} origins, {} directions, {} outputs",
-            origins.len(),
-            dirs.len(),
-            out.len()
-        );
+        assert!(origins.len() == dirs.len() && dirs.len() == out.len());
         #[cfg(target_arch = "x86_64")]
         if !self.nodes.is_empty() && std::arch::is_x86_feature_detected!("avx2") {
             for (k, ((o, d), h)) in origins
@@ -71,9 +65,7 @@ impl Bvh {
             }
             return;
         }
-        for (l, ((&o, &d), h)) in origins.iter().zip(dirs).zip(out.iter_mut()).enumerate() {
-            *h = self.intersect_skip(o, d, tmax, |t| skip(l, t));
-        }
+        one_ray_at_a_time(self, origins, dirs, tmax, skip, out);
     }
 
     /// One packet of at most [`PACKET`] rays (lanes beyond `origins.len()` and invalid
@@ -141,9 +133,7 @@ impl Bvh {
             if !self.traverse_avx2(&p, live, &mut best, &mut ids, skip, cap) {
                 // the deferred-subtree stack overflowed (a tree deeper than about 60,
                 // pathological input): the rays one at a time
-                for l in 0..m {
-                    out[l] = self.intersect_skip(origins[l], dirs[l], tmax, |t| skip(l, t));
-                }
+                one_ray_at_a_time(self, origins, dirs, tmax, skip, out);
                 return true;
             }
         }
