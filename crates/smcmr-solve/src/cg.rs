@@ -1,9 +1,17 @@
 //! Jacobi-preconditioned conjugate gradients for the lagged system `(I + L_a) x = f`.
+//!
+//! The matrix pass runs in sliced ELLPACK ([`crate::sliced_ell`], four rows per AVX2
+//! vector) where the CPU has AVX2, with the bits of the CSR loop it replaces (tested
+//! there, and through the fused loop's test against the textbook one here). Mesh 317
+//! (27.7k vertices), SDF mode's solve stage, alternating runs: 0.155 / 0.159 / 0.153 ->
+//! 0.129 / 0.082 / 0.077 s; 317 subdivided once (110.9k): 0.589 / 0.564 / 0.583 -> 0.499
+//! / 0.467 / 0.384 s.
 
 use crate::diffusivity::apply_system;
 use crate::gradient::norm;
 use crate::graph_check::InRange;
 use crate::model::Model;
+use crate::sliced_ell::SlicedEll;
 
 /// Solves `(I + L_a) x = rhs` (symmetric positive definite for `a >= 0`) by conjugate
 /// gradients with the Jacobi preconditioner `diag = 1 + sum_j a_lj`, warm-started from the
@@ -48,6 +56,15 @@ fn pcg_chunked(
     use rayon::prelude::*;
     let n = m.n();
     let checked = InRange::new(m.graph);
+    let ell = SlicedEll::new(&checked, a);
+    // q = A p on rows l0.., with p.q: the SELL-4 kernel where there is one (the bits of
+    // the CSR loop), else the CSR loop
+    let apply = |p: &[f64], q: &mut [f64], l0: usize| match &ell {
+        Some(e) if l0.is_multiple_of(4) => e.apply_dot(&checked, p, q, l0, |t, r0, s| {
+            apply_system_dot(&checked, a, p, t, r0, s)
+        }),
+        _ => apply_system_dot(&checked, a, p, q, l0, 0.0),
+    };
     let inv_diag = jacobi_inv_diag(m, a);
     let mut r = vec![0.0; n];
     apply_system(m, a, x, &mut r);
@@ -72,11 +89,11 @@ fn pcg_chunked(
             break;
         }
         let pq = match chunk {
-            None => apply_system_dot(&checked, a, &p, &mut q, 0),
+            None => apply(&p, &mut q, 0),
             Some(c) => q
                 .par_chunks_mut(c)
                 .enumerate()
-                .map(|(k, qk)| apply_system_dot(&checked, a, &p, qk, k * c))
+                .map(|(k, qk)| apply(&p, qk, k * c))
                 .collect::<Vec<f64>>()
                 .into_iter()
                 .fold(0.0, |s, v| s + v),
@@ -160,14 +177,21 @@ fn jacobi_inv_diag(m: &Model<'_>, a: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Rows `l0..l0 + q.len()` of `q = (I + L_a) p` as [`apply_system`], returning their
-/// `p_l q_l` summed in vertex order.
-fn apply_system_dot(g: &InRange<'_>, a: &[f64], p: &[f64], q: &mut [f64], l0: usize) -> f64 {
+/// Rows `l0..l0 + q.len()` of `q = (I + L_a) p` as [`apply_system`], returning `pq0`
+/// plus their `p_l q_l`, added in vertex order.
+fn apply_system_dot(
+    g: &InRange<'_>,
+    a: &[f64],
+    p: &[f64],
+    q: &mut [f64],
+    l0: usize,
+    pq0: f64,
+) -> f64 {
     let off = &g.graph.offsets;
     let nb = &g.graph.neighbors;
     // the gather below skips bounds checks: every neighbour is < n (InRange)
     assert!(p.len() == g.n && l0 + q.len() <= g.n);
-    let mut pq = 0.0;
+    let mut pq = pq0;
     for (i, ql) in q.iter_mut().enumerate() {
         let l = l0 + i;
         let pl = p[l];

@@ -45,6 +45,7 @@ pub mod joint_solve;
 mod model;
 pub mod params;
 mod pfb;
+mod sliced_ell;
 pub mod solve;
 pub mod unit_range;
 pub mod variation;
