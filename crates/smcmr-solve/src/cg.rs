@@ -1,8 +1,9 @@
 //! Jacobi-preconditioned conjugate gradients for the lagged system `(I + L_a) x = f`.
 //!
-//! The matrix pass runs in sliced ELLPACK ([`crate::sliced_ell`], four rows per AVX2
-//! vector) where the CPU has AVX2, with the bits of the CSR loop it replaces (tested
-//! there, and through the fused loop's test against the textbook one here). Mesh 317
+//! Below [`PAR_FROM_VERTICES`] vertices the matrix pass runs in sliced ELLPACK
+//! ([`crate::sliced_ell`], four rows per AVX2 vector) where the CPU has AVX2, with the
+//! bits of the CSR loop it replaces (tested there, and through the fused loop's test
+//! against the textbook one here). Mesh 317
 //! (27.7k vertices), SDF mode's solve stage, alternating runs: 0.155 / 0.159 / 0.153 ->
 //! 0.129 / 0.082 / 0.077 s; 317 subdivided once (110.9k): 0.589 / 0.564 / 0.583 -> 0.499
 //! / 0.467 / 0.384 s.
@@ -56,7 +57,13 @@ fn pcg_chunked(
     use rayon::prelude::*;
     let n = m.n();
     let checked = InRange::new(m.graph);
-    let ell = SlicedEll::new(&checked, a);
+    // the slices only on the one-pass path (below PAR_FROM_VERTICES): at 1.77M vertices
+    // the chunked passes stream from memory and gained nothing (solve stage 3.91 / 3.95 /
+    // 4.35 s with CSR, 4.20 / 4.04 / 4.35 s with slices), and the copy would cost 150 MB
+    let ell = chunk
+        .is_none()
+        .then(|| SlicedEll::new(&checked, a))
+        .flatten();
     // q = A p on rows l0.., with p.q: the SELL-4 kernel where there is one (the bits of
     // the CSR loop), else the CSR loop
     let apply = |p: &[f64], q: &mut [f64], l0: usize| match &ell {
