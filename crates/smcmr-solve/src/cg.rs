@@ -67,10 +67,10 @@ fn pcg_chunked(
     // q = A p on rows l0.., with p.q: the SELL-4 kernel where there is one (the bits of
     // the CSR loop), else the CSR loop
     let apply = |p: &[f64], q: &mut [f64], l0: usize| match &ell {
-        Some(e) if l0.is_multiple_of(4) => e.apply_dot(&checked, p, q, l0, |t, r0, s| {
+        Some(e) => e.apply_dot(&checked, p, q, l0, |t, r0, s| {
             apply_system_dot(&checked, a, p, t, r0, s)
         }),
-        _ => apply_system_dot(&checked, a, p, q, l0, 0.0),
+        None => apply_system_dot(&checked, a, p, q, l0, 0.0),
     };
     let inv_diag = jacobi_inv_diag(m, a);
     let mut r = vec![0.0; n];
@@ -186,7 +186,7 @@ fn jacobi_inv_diag(m: &Model<'_>, a: &[f64]) -> Vec<f64> {
 
 /// Rows `l0..l0 + q.len()` of `q = (I + L_a) p` as [`apply_system`], returning `pq0`
 /// plus their `p_l q_l`, added in vertex order.
-fn apply_system_dot(
+pub(crate) fn apply_system_dot(
     g: &InRange<'_>,
     a: &[f64],
     p: &[f64],

@@ -172,20 +172,9 @@ mod tests {
     use mesh_io::VertexGraph;
     use rand::{Rng, SeedableRng};
 
-    /// The CSR loop of [`crate::cg`]: `s = p_l`, then `s = s + a_lj (p_l - p_j)` per entry,
-    /// `p . q` added in row order from `pq`.
-    fn csr(g: &VertexGraph, a: &[f64], p: &[f64], q: &mut [f64], l0: usize, pq: f64) -> f64 {
-        let mut pq = pq;
-        for (i, ql) in q.iter_mut().enumerate() {
-            let l = l0 + i;
-            let mut s = p[l];
-            for e in g.offsets[l]..g.offsets[l + 1] {
-                s += a[e] * (p[l] - p[g.neighbors[e] as usize]);
-            }
-            *ql = s;
-            pq += p[l] * s;
-        }
-        pq
+    /// The CSR loop the slices replace.
+    fn csr(g: &InRange<'_>, a: &[f64], p: &[f64], q: &mut [f64], l0: usize, pq: f64) -> f64 {
+        crate::cg::apply_system_dot(g, a, p, q, l0, pq)
     }
 
     /// The slices give the CSR loop's `q` and `p . q` bit for bit, on rows of degree 0 to
@@ -230,9 +219,9 @@ mod tests {
         for (l0, len) in [(0, n), (8, n - 8), (0, 40), (12, 61), (4 * 36, 7)] {
             let mut q1 = vec![1.0; len];
             let mut q2 = vec![2.0; len];
-            let d1 = csr(&g, &a, &p, &mut q1, l0, 0.0);
+            let d1 = csr(&checked, &a, &p, &mut q1, l0, 0.0);
             let d2 = ell.apply_dot(&checked, &p, &mut q2, l0, |t, r0, s| {
-                csr(&g, &a, &p, t, r0, s)
+                csr(&checked, &a, &p, t, r0, s)
             });
             assert!(
                 q1.iter().zip(&q2).all(|(x, y)| x.to_bits() == y.to_bits()),
@@ -244,7 +233,7 @@ mod tests {
         // the signed zero of a row without neighbours survived its slice's padding
         let mut q = vec![0.0; n];
         ell.apply_dot(&checked, &p, &mut q, 0, |t, r0, s| {
-            csr(&g, &a, &p, t, r0, s)
+            csr(&checked, &a, &p, t, r0, s)
         });
         assert!(q[4].is_sign_negative() && q[4] == 0.0);
     }
