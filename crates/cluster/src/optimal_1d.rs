@@ -62,16 +62,22 @@ pub fn optimal_1d(values: &[f64], k: usize) -> Result<Clustering, Error> {
     let mut prev: Vec<f64> = (0..n).map(|j| cost(0, j)).collect();
     let mut back: Vec<Vec<u32>> = Vec::with_capacity(k);
     back.push(vec![0; n]);
+    let sums = Sums { s1: &s1, s2: &s2 };
     for q in 1..k {
         let mut cur = vec![f64::INFINITY; n];
         let mut arg = vec![0u32; n];
-        let mut layer = Layer {
-            prev: &prev,
-            cur: &mut cur,
-            arg: &mut arg,
-            cost: &cost,
-        };
-        layer.solve(q, n - 1, q, n - 1);
+        // cur[j], arg[j] for j < q stay (INFINITY, 0), as in the reference layer
+        layer(
+            &sums,
+            &prev,
+            &mut cur[q..],
+            &mut arg[q..],
+            q,
+            n - 1,
+            q,
+            n - 1,
+            PAR_FROM,
+        );
         back.push(arg);
         prev = cur;
     }
@@ -113,36 +119,170 @@ pub fn optimal_1d(values: &[f64], k: usize) -> Result<Clustering, Error> {
     })
 }
 
-/// One DP layer `q`: `cur[j] = min_{i in [q, j]} prev[i-1] + cost(i, j)`, `arg[j]` the
-/// smallest minimiser.
-struct Layer<'a, F: Fn(usize, usize) -> f64> {
-    prev: &'a [f64],
-    cur: &'a mut [f64],
-    arg: &'a mut [u32],
-    cost: &'a F,
+/// Output ranges of at least this many entries split into two halves computed on two
+/// threads ([`rayon::join`]); below it one thread recurses alone.
+const PAR_FROM: usize = 1 << 15;
+
+/// The prefix sums of `x - shift` and `(x - shift)^2` in sorted order (length n + 1).
+struct Sums<'a> {
+    s1: &'a [f64],
+    s2: &'a [f64],
 }
 
-impl<F: Fn(usize, usize) -> f64> Layer<'_, F> {
-    /// Fills `cur[jlo..=jhi]` knowing the minimisers lie in `[ilo, ihi]`.
-    fn solve(&mut self, jlo: usize, jhi: usize, ilo: usize, ihi: usize) {
-        if jlo > jhi {
-            return;
-        }
-        let mid = jlo + (jhi - jlo) / 2;
-        let mut best = (f64::INFINITY, ilo);
-        for i in ilo..=ihi.min(mid) {
-            let v = self.prev[i - 1] + (self.cost)(i, mid);
-            if v < best.0 {
-                best = (v, i);
-            }
-        }
-        self.cur[mid] = best.0;
-        self.arg[mid] = best.1 as u32;
-        if mid > jlo {
-            self.solve(jlo, mid - 1, ilo, best.1);
-        }
-        self.solve(mid + 1, jhi, best.1, ihi);
+/// One DP layer: `cur[j - jlo] = min_{i in [ilo, min(ihi, j)]} prev[i-1] + cost(i, j)` and
+/// `arg[j - jlo]` its smallest minimiser, for `j` in `jlo..=jhi` (`cur` and `arg` hold
+/// exactly that range), where `cost(i, j) = max(0, S2 - S1^2 / (j + 1 - i))` with `S1, S2`
+/// the sums of `x_(i..=j) - shift` and of their squares (prefix-sum differences).
+///
+/// Divide and conquer on the monotone minimiser (Grønlund et al. 2017): the middle `j`'s
+/// minimiser splits both the `j` range and the `i` range. Each middle `j` is
+/// [`row_min`] (four candidates `i` per AVX2 vector where the CPU has it, the scalar
+/// loop's arithmetic per candidate); halves of at least `par_from` entries run on two
+/// threads. Both change only how the work is scheduled: every `cur` and `arg` equals
+/// the one-thread scalar recursion's bit for bit (tested).
+#[allow(clippy::too_many_arguments)]
+fn layer(
+    sums: &Sums,
+    prev: &[f64],
+    cur: &mut [f64],
+    arg: &mut [u32],
+    jlo: usize,
+    jhi: usize,
+    ilo: usize,
+    ihi: usize,
+    par_from: usize,
+) {
+    if jlo > jhi {
+        return;
     }
+    let mid = jlo + (jhi - jlo) / 2;
+    let (v, i) = row_min(sums, prev, mid, ilo, ihi.min(mid));
+    let (cl, rest) = cur.split_at_mut(mid - jlo);
+    let (al, arest) = arg.split_at_mut(mid - jlo);
+    rest[0] = v;
+    arest[0] = i as u32;
+    let (cr, ar) = (&mut rest[1..], &mut arest[1..]);
+    let left = |cl: &mut [f64], al: &mut [u32]| {
+        if mid > jlo {
+            layer(sums, prev, cl, al, jlo, mid - 1, ilo, i, par_from);
+        }
+    };
+    let right = |cr: &mut [f64], ar: &mut [u32]| {
+        layer(sums, prev, cr, ar, mid + 1, jhi, i, ihi, par_from);
+    };
+    if jhi - jlo >= par_from {
+        rayon::join(|| left(cl, al), || right(cr, ar));
+    } else {
+        left(cl, al);
+        right(cr, ar);
+    }
+}
+
+/// `min_{i in [ilo, ihi]} prev[i-1] + cost(i, j)` (see [`layer`]) and the smallest `i`
+/// reaching it; `(INFINITY, ilo)` when every candidate is infinite. `1 <= ilo`, `ihi <= j`.
+fn row_min(sums: &Sums, prev: &[f64], j: usize, ilo: usize, ihi: usize) -> (f64, usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if ihi >= ilo + 8 && std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 is present (checked above).
+            return unsafe { row_min_avx2(sums, prev, j, ilo, ihi) };
+        }
+    }
+    row_min_scalar(sums, prev, j, ilo, ihi, (f64::INFINITY, ilo))
+}
+
+/// [`row_min`] one candidate at a time from `best` (strictly smaller values replace it).
+fn row_min_scalar(
+    sums: &Sums,
+    prev: &[f64],
+    j: usize,
+    ilo: usize,
+    ihi: usize,
+    mut best: (f64, usize),
+) -> (f64, usize) {
+    let (s1j, s2j) = (sums.s1[j + 1], sums.s2[j + 1]);
+    for i in ilo..=ihi {
+        let m = (j + 1 - i) as f64;
+        let s = s1j - sums.s1[i];
+        let v = prev[i - 1] + (s2j - sums.s2[i] - s * s / m).max(0.0);
+        if v < best.0 {
+            best = (v, i);
+        }
+    }
+    best
+}
+
+/// [`row_min`] four candidates per vector: lane `l` keeps the first minimum of the
+/// candidates `ilo + l, ilo + l + 4, ...` (strict `<`, as the scalar loop), the tail goes
+/// through [`row_min_scalar`], and the overall answer is the smallest value with the
+/// smallest index among equal ones: the scalar loop's first minimum. Each candidate's
+/// value is the scalar loop's operations in its order (no FMA), so the same bits, except
+/// that a zero cost may carry the other sign (`max_pd` against `max`); `-0 == +0`, so the
+/// minimiser is the same.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn row_min_avx2(
+    sums: &Sums,
+    prev: &[f64],
+    j: usize,
+    ilo: usize,
+    ihi: usize,
+) -> (f64, usize) {
+    use std::arch::x86_64::*;
+    let (s1, s2) = (sums.s1, sums.s2);
+    let s1j = _mm256_set1_pd(s1[j + 1]);
+    let s2j = _mm256_set1_pd(s2[j + 1]);
+    let zero = _mm256_setzero_pd();
+    let four = _mm256_set1_pd(4.0);
+    let m0 = (j + 1 - ilo) as f64;
+    // m = j + 1 - i for the four lanes, exact integers (< 2^53)
+    let mut m = _mm256_setr_pd(m0, m0 - 1.0, m0 - 2.0, m0 - 3.0);
+    let mut best_v = _mm256_set1_pd(f64::INFINITY);
+    let mut best_i = _mm256_set1_pd(ilo as f64);
+    let mut idx = _mm256_setr_pd(
+        ilo as f64,
+        ilo as f64 + 1.0,
+        ilo as f64 + 2.0,
+        ilo as f64 + 3.0,
+    );
+    let blocks = (ihi + 1 - ilo) / 4;
+    for b in 0..blocks {
+        let i = ilo + 4 * b;
+        // SAFETY: i + 3 <= ihi <= j < n, and prev, s1, s2 have n, n + 1, n + 1 entries
+        let (p, a1, a2) = unsafe {
+            (
+                _mm256_loadu_pd(prev.as_ptr().add(i - 1)),
+                _mm256_loadu_pd(s1.as_ptr().add(i)),
+                _mm256_loadu_pd(s2.as_ptr().add(i)),
+            )
+        };
+        let s = _mm256_sub_pd(s1j, a1);
+        let c = _mm256_sub_pd(
+            _mm256_sub_pd(s2j, a2),
+            _mm256_div_pd(_mm256_mul_pd(s, s), m),
+        );
+        let v = _mm256_add_pd(p, _mm256_max_pd(c, zero));
+        let lt = _mm256_cmp_pd::<_CMP_LT_OQ>(v, best_v);
+        best_v = _mm256_blendv_pd(best_v, v, lt);
+        best_i = _mm256_blendv_pd(best_i, idx, lt);
+        idx = _mm256_add_pd(idx, four);
+        m = _mm256_sub_pd(m, four);
+    }
+    let (mut vs, mut is) = ([0.0f64; 4], [0.0f64; 4]);
+    // SAFETY: four f64 each
+    unsafe {
+        _mm256_storeu_pd(vs.as_mut_ptr(), best_v);
+        _mm256_storeu_pd(is.as_mut_ptr(), best_i);
+    }
+    let tail = row_min_scalar(sums, prev, j, ilo + 4 * blocks, ihi, (f64::INFINITY, ilo));
+    let mut best = tail;
+    for l in 0..4 {
+        let (v, i) = (vs[l], is[l] as usize);
+        if v < best.0 || (v == best.0 && i < best.1) {
+            best = (v, i);
+        }
+    }
+    best
 }
 
 #[cfg(test)]
@@ -220,6 +360,93 @@ mod tests {
             // labels ordered by value: cluster means increase
             assert!(c.centroids.windows(2).all(|w| w[0][0] < w[1][0]));
             assert!(c.labels.iter().all(|&l| (l as usize) < k));
+        }
+    }
+
+    /// The divide and conquer of [`layer`] as it was before the vectors and threads: one
+    /// candidate at a time on one thread (the reference).
+    fn reference_layer(
+        cost: &dyn Fn(usize, usize) -> f64,
+        prev: &[f64],
+        cur: &mut [f64],
+        arg: &mut [u32],
+        (jlo, jhi, ilo, ihi): (usize, usize, usize, usize),
+    ) {
+        if jlo > jhi {
+            return;
+        }
+        let mid = jlo + (jhi - jlo) / 2;
+        let mut best = (f64::INFINITY, ilo);
+        for i in ilo..=ihi.min(mid) {
+            let v = prev[i - 1] + cost(i, mid);
+            if v < best.0 {
+                best = (v, i);
+            }
+        }
+        cur[mid] = best.0;
+        arg[mid] = best.1 as u32;
+        if mid > jlo {
+            reference_layer(cost, prev, cur, arg, (jlo, mid - 1, ilo, best.1));
+        }
+        reference_layer(cost, prev, cur, arg, (mid + 1, jhi, best.1, ihi));
+    }
+
+    #[test]
+    fn layers_equal_the_one_thread_scalar_recursion() {
+        // every layer's values and minimisers, vectors and threads (a small par_from, so
+        // that the split runs at these sizes) against the reference, on values with many
+        // ties (integers, where cost is often exactly 0) and on continuous ones
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        for trial in 0..24 {
+            let n = [9, 13, 200, 3001][trial % 4];
+            let mut x: Vec<f64> = (0..n)
+                .map(|_| {
+                    if trial % 3 == 0 {
+                        rng.gen_range(0..6) as f64
+                    } else {
+                        rng.gen_range(-5.0..5.0)
+                    }
+                })
+                .collect();
+            x.sort_by(f64::total_cmp);
+            let shift = x[n / 2];
+            let mut s1 = vec![0.0; n + 1];
+            let mut s2 = vec![0.0; n + 1];
+            for (r, &v) in x.iter().enumerate() {
+                s1[r + 1] = s1[r] + (v - shift);
+                s2[r + 1] = s2[r] + (v - shift) * (v - shift);
+            }
+            let cost = |i: usize, j: usize| -> f64 {
+                let m = (j + 1 - i) as f64;
+                let s = s1[j + 1] - s1[i];
+                (s2[j + 1] - s2[i] - s * s / m).max(0.0)
+            };
+            let sums = Sums { s1: &s1, s2: &s2 };
+            let mut prev: Vec<f64> = (0..n).map(|j| cost(0, j)).collect();
+            for q in 1..n.min(6) {
+                let (mut c0, mut a0) = (vec![f64::INFINITY; n], vec![0u32; n]);
+                reference_layer(&cost, &prev, &mut c0, &mut a0, (q, n - 1, q, n - 1));
+                for par_from in [4, PAR_FROM] {
+                    let (mut c1, mut a1) = (vec![f64::INFINITY; n], vec![0u32; n]);
+                    layer(
+                        &sums,
+                        &prev,
+                        &mut c1[q..],
+                        &mut a1[q..],
+                        q,
+                        n - 1,
+                        q,
+                        n - 1,
+                        par_from,
+                    );
+                    assert_eq!(a1, a0, "trial {trial} layer {q} par_from {par_from}");
+                    assert!(
+                        c1.iter().zip(&c0).all(|(a, b)| a == b),
+                        "trial {trial} layer {q}: values differ"
+                    );
+                }
+                prev = c0;
+            }
         }
     }
 
