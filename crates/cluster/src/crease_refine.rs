@@ -34,6 +34,10 @@ use crate::Error;
 use mesh_io::topology::edge_triangle_pairs;
 use mesh_io::vec3::{cross, dot, norm, sub};
 use mesh_io::Mesh;
+use rayon::prelude::*;
+
+/// Triangles (edges) per parallel task of [`crease_problem`].
+const CHUNK: usize = 4096;
 
 /// Convex edges count their angle at this fraction (see the module docs).
 pub const CONVEX_FACTOR: f64 = 0.2;
@@ -77,6 +81,8 @@ pub struct Refined {
 /// `channels`: d channels of n vertex values (u*, in step 2's channel space); `centroids`:
 /// K rows of length d. `lambda >= 0`, `theta0 > 0` (radians).
 ///
+/// Runs on all threads of the current pool, with the one-thread loop's bits (tested).
+///
 /// # Errors
 /// [`Error::LengthMismatch`] for channels not of length n or centroids not of length d;
 /// [`Error::Empty`] for no channel or no centroid; [`Error::Parameter`] for a negative or
@@ -106,48 +112,103 @@ pub fn crease_problem(
     }
     check_centroids(centroids, d)?;
     let nf = mesh.n_input_faces;
-    let areas = mesh_io::face_areas(mesh);
+    let nt = mesh.n_triangles();
+    // every per-triangle and per-edge value below is computed on all threads, each with
+    // the arithmetic of a one-thread loop, and every sum over triangles is then taken in
+    // triangle order on one thread: the same bits on any number of threads
+    let areas: Vec<f64> = (0..nt)
+        .into_par_iter()
+        .with_min_len(CHUNK)
+        .map(|t| mesh_io::triangle_area(mesh, t))
+        .collect();
     let total: f64 = areas.iter().sum();
     let total = if total > 0.0 { total } else { 1.0 };
 
-    // data: sum over each face's triangles of a_t |u_t - c_l|^2
-    let mut data = vec![0.0; nf * k];
-    let mut mean = vec![0.0; d];
-    let mut nearest = 0.0;
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        for (c, m) in mean.iter_mut().enumerate() {
-            *m = tri.iter().map(|&v| channels[c][v as usize]).sum::<f64>() / 3.0;
+    // data: sum over each face's triangles of a_t |u_t - c_l|^2; per triangle first
+    // (`w q_l` for every l, and `w min_l q_l`), then summed per face
+    let mut per_triangle = vec![0.0; nt * k];
+    let mut nearest_t = vec![0.0; nt];
+    per_triangle
+        .par_chunks_mut(k)
+        .zip(nearest_t.par_iter_mut())
+        .enumerate()
+        .with_min_len(CHUNK)
+        .for_each_init(
+            || vec![0.0; d],
+            |mean, (t, (row, near))| {
+                let tri = &mesh.triangles[t];
+                for (c, m) in mean.iter_mut().enumerate() {
+                    *m = tri.iter().map(|&v| channels[c][v as usize]).sum::<f64>() / 3.0;
+                }
+                let w = areas[t] / total;
+                let mut best = f64::INFINITY;
+                for (x, c) in row.iter_mut().zip(centroids) {
+                    let q = dist2(mean, c);
+                    *x = w * q;
+                    best = best.min(q);
+                }
+                *near = w * best;
+            },
+        );
+    let nearest: f64 = nearest_t.iter().sum();
+    drop(nearest_t);
+    let identity = nf == nt
+        && mesh
+            .source_face
+            .iter()
+            .enumerate()
+            .all(|(t, &f)| f as usize == t);
+    let mut data = if identity {
+        // one triangle per face: the face's sum is `0 + w q`, which is `w q` (both >= 0)
+        per_triangle
+    } else {
+        let mut data = vec![0.0; nf * k];
+        for (t, row) in per_triangle.chunks(k).enumerate() {
+            let f = mesh.source_face[t] as usize;
+            for (x, v) in data[f * k..(f + 1) * k].iter_mut().zip(row) {
+                *x += v;
+            }
         }
-        let f = mesh.source_face[t] as usize;
-        let w = areas[t] / total;
-        let mut best = f64::INFINITY;
-        for (l, c) in centroids.iter().enumerate() {
-            let q = dist2(&mean, c);
-            data[f * k + l] += w * q;
-            best = best.min(q);
-        }
-        nearest += w * best;
-    }
+        data
+    };
     if nearest > 0.0 {
-        for x in &mut data {
-            *x /= nearest;
-        }
+        data.par_iter_mut()
+            .with_min_len(CHUNK)
+            .for_each(|x| *x /= nearest);
     }
 
     // boundary: triangle edges between distinct input faces
-    let normals = mesh_io::face_normals(mesh);
+    let normals: Vec<[f64; 3]> = (0..nt)
+        .into_par_iter()
+        .with_min_len(CHUNK)
+        .map(|t| mesh_io::triangle_normal(mesh, t))
+        .collect();
     let scale = lambda / total.sqrt();
-    let mut edges = Vec::new();
-    for ([a, b], t1, t2) in edge_triangle_pairs(mesh) {
-        let (a, b, t1, t2) = (a as usize, b as usize, t1 as usize, t2 as usize);
-        let (f1, f2) = (mesh.source_face[t1], mesh.source_face[t2]);
-        if f1 == f2 {
-            continue;
-        }
-        let len = norm(sub(mesh.vertices[a], mesh.vertices[b]));
-        let w = scale * len * crease_cost(mesh, &normals, t1, t2, a, b, theta0);
+    let pairs = edge_triangle_pairs(mesh);
+    // the weight of every pair (0 inside a face), then the edges of positive weight in
+    // pair order, at their exact count (an unindexed parallel collect would hold the list
+    // twice for a moment)
+    let weights: Vec<f64> = pairs
+        .par_iter()
+        .with_min_len(CHUNK)
+        .map(|&([a, b], t1, t2)| {
+            let (a, b, t1, t2) = (a as usize, b as usize, t1 as usize, t2 as usize);
+            if mesh.source_face[t1] == mesh.source_face[t2] {
+                return 0.0;
+            }
+            let len = norm(sub(mesh.vertices[a], mesh.vertices[b]));
+            scale * len * crease_cost(mesh, &normals, t1, t2, a, b, theta0)
+        })
+        .collect();
+    drop(normals);
+    let mut edges = Vec::with_capacity(weights.iter().filter(|&&w| w > 0.0).count());
+    for (&(_, t1, t2), &w) in pairs.iter().zip(&weights) {
         if w > 0.0 {
-            edges.push((f1, f2, w));
+            edges.push((
+                mesh.source_face[t1 as usize],
+                mesh.source_face[t2 as usize],
+                w,
+            ));
         }
     }
     Ok((data, edges))
@@ -258,6 +319,91 @@ mod tests {
             }
         }
         Mesh::from_triangles(v, t).unwrap()
+    }
+
+    /// [`crease_problem`] as it was on one thread (the reference for the parallel one).
+    fn reference_problem(
+        mesh: &Mesh,
+        channels: &[Vec<f64>],
+        centroids: &[Vec<f64>],
+        lambda: f64,
+        theta0: f64,
+    ) -> (Vec<f64>, Vec<Edge>) {
+        let (d, k, nf) = (channels.len(), centroids.len(), mesh.n_input_faces);
+        let areas = mesh_io::face_areas(mesh);
+        let total: f64 = areas.iter().sum();
+        let mut data = vec![0.0; nf * k];
+        let mut mean = vec![0.0; d];
+        let mut nearest = 0.0;
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            for (c, m) in mean.iter_mut().enumerate() {
+                *m = tri.iter().map(|&v| channels[c][v as usize]).sum::<f64>() / 3.0;
+            }
+            let f = mesh.source_face[t] as usize;
+            let w = areas[t] / total;
+            let mut best = f64::INFINITY;
+            for (l, c) in centroids.iter().enumerate() {
+                let q = dist2(&mean, c);
+                data[f * k + l] += w * q;
+                best = best.min(q);
+            }
+            nearest += w * best;
+        }
+        for x in &mut data {
+            *x /= nearest;
+        }
+        let normals = mesh_io::face_normals(mesh);
+        let scale = lambda / total.sqrt();
+        let mut edges = Vec::new();
+        for ([a, b], t1, t2) in edge_triangle_pairs(mesh) {
+            let (a, b, t1, t2) = (a as usize, b as usize, t1 as usize, t2 as usize);
+            let (f1, f2) = (mesh.source_face[t1], mesh.source_face[t2]);
+            if f1 == f2 {
+                continue;
+            }
+            let len = norm(sub(mesh.vertices[a], mesh.vertices[b]));
+            let w = scale * len * crease_cost(mesh, &normals, t1, t2, a, b, theta0);
+            if w > 0.0 {
+                edges.push((f1, f2, w));
+            }
+        }
+        (data, edges)
+    }
+
+    #[test]
+    fn the_problem_on_all_threads_is_the_one_thread_problem() {
+        // 16k triangles (several parallel tasks), two channels, three centroids; once as
+        // triangles, once as quads (two triangles per input face: the per-face sums)
+        let mut m = valley(2000);
+        let n = m.n_vertices();
+        let ch: Vec<Vec<f64>> = (0..2)
+            .map(|c| {
+                (0..n)
+                    .map(|v| ((v * 7 + c * 3) % 11) as f64 * 0.1 - 0.4)
+                    .collect()
+            })
+            .collect();
+        let cents = vec![vec![-0.3, 0.1], vec![0.2, 0.0], vec![0.5, -0.2]];
+        for quads in [false, true] {
+            if quads {
+                m.source_face = (0..m.n_triangles() as u32).map(|t| t / 2).collect();
+                m.n_input_faces = m.n_triangles() / 2;
+            }
+            let (d0, e0) = reference_problem(&m, &ch, &cents, 4.0, 0.12);
+            let (d1, e1) = crease_problem(&m, &ch, &cents, 4.0, 0.12).unwrap();
+            assert_eq!(d1.len(), d0.len());
+            assert!(
+                d1.iter().zip(&d0).all(|(a, b)| a.to_bits() == b.to_bits()),
+                "quads {quads}: data"
+            );
+            assert_eq!(e1.len(), e0.len(), "quads {quads}: edge count");
+            assert!(
+                e1.iter()
+                    .zip(&e0)
+                    .all(|(a, b)| a.0 == b.0 && a.1 == b.1 && a.2.to_bits() == b.2.to_bits()),
+                "quads {quads}: edges"
+            );
+        }
     }
 
     #[test]

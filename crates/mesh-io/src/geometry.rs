@@ -10,26 +10,36 @@ pub fn triangle_cross(mesh: &Mesh, t: usize) -> [f64; 3] {
     cross(sub(b, a), sub(c, a))
 }
 
-/// Triangle areas `|(b - a) x (c - a)| / 2`, in squared mesh units; length = #triangles.
+/// Area `|(b - a) x (c - a)| / 2` of triangle `t`, in squared mesh units.
+#[inline]
+pub fn triangle_area(mesh: &Mesh, t: usize) -> f64 {
+    0.5 * norm(triangle_cross(mesh, t))
+}
+
+/// Unit normal of triangle `t` (right-hand rule on the stored order); the zero vector for
+/// a zero-area triangle.
+#[inline]
+pub fn triangle_normal(mesh: &Mesh, t: usize) -> [f64; 3] {
+    let c = triangle_cross(mesh, t);
+    let l = norm(c);
+    if l > 0.0 {
+        [c[0] / l, c[1] / l, c[2] / l]
+    } else {
+        [0.0; 3]
+    }
+}
+
+/// Triangle areas ([`triangle_area`]), in squared mesh units; length = #triangles.
 pub fn face_areas(mesh: &Mesh) -> Vec<f64> {
     (0..mesh.n_triangles())
-        .map(|t| 0.5 * norm(triangle_cross(mesh, t)))
+        .map(|t| triangle_area(mesh, t))
         .collect()
 }
 
-/// Unit triangle normals (right-hand rule on the stored order); a zero-area triangle gets
-/// the zero vector. Length = #triangles.
+/// Unit triangle normals ([`triangle_normal`]). Length = #triangles.
 pub fn face_normals(mesh: &Mesh) -> Vec<[f64; 3]> {
     (0..mesh.n_triangles())
-        .map(|t| {
-            let c = triangle_cross(mesh, t);
-            let l = norm(c);
-            if l > 0.0 {
-                [c[0] / l, c[1] / l, c[2] / l]
-            } else {
-                [0.0; 3]
-            }
-        })
+        .map(|t| triangle_normal(mesh, t))
         .collect()
 }
 

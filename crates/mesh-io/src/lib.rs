@@ -31,7 +31,9 @@ pub use atomic::{
     write_atomic_with,
 };
 pub use error::MeshError;
-pub use geometry::{face_areas, face_normals, vertex_areas, vertex_normals};
+pub use geometry::{
+    face_areas, face_normals, triangle_area, triangle_normal, vertex_areas, vertex_normals,
+};
 pub use topology::{vertex_components, VertexGraph};
 
 use std::path::Path;
