@@ -20,16 +20,47 @@
 //! minimum cut's sides (petgraph's `ford_fulkerson` and `pathfinding`'s `edmonds_karp` are
 //! Edmonds-Karp, O(V E^2): on a 55k-face mesh Dinic's algorithm already took seconds per
 //! cut where this takes milliseconds). Tested against brute force.
+//!
+//! Layout: an arc's capacity, head and next arc are one 16-byte record, and a node's search
+//! state (tree, parent arc, parent node, distance, timestamp, queued) one 24-byte record,
+//! so each step of the searches and of a path walk reads one record instead of one entry
+//! in each of five arrays; the parent node is kept beside the parent arc, so a walk up
+//! a tree is one chain of dependent loads instead of two. The operations and their order
+//! are those of the one-array-per-field version kept in `maxflow_reference.rs`, which the
+//! tests match bit for bit.
 
 use std::collections::VecDeque;
+
+/// One directed arc: residual capacity, head node, next arc out of the same tail.
+#[derive(Clone, Copy, Debug)]
+struct Arc {
+    cap: f64,
+    to: u32,
+    next: u32,
+}
+
+/// A node's search state during [`FlowGraph::min_cut`].
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    /// Time of the last distance check.
+    ts: u64,
+    /// The arc to the parent (from this node), or [`NONE`] / [`TERMINAL`] / [`ORPHAN`].
+    parent: u32,
+    /// The parent's index when `parent` is an arc (`arcs[parent].to`).
+    up: u32,
+    /// Distance to the tree's terminal (a heuristic).
+    dist: u32,
+    /// In the sink tree.
+    sink: bool,
+    /// In the active queue.
+    queued: bool,
+}
 
 /// A flow network on nodes `0..n` plus a source and a sink, built edge by edge.
 #[derive(Clone, Debug)]
 pub struct FlowGraph {
     head: Vec<u32>,
-    next: Vec<u32>,
-    to: Vec<u32>,
-    cap: Vec<f64>,
+    arcs: Vec<Arc>,
     /// `source -> i` capacities (summed over calls).
     to_source: Vec<f64>,
     /// `i -> sink` capacities.
@@ -45,14 +76,18 @@ const NONE: u32 = u32::MAX;
 const TERMINAL: u32 = u32::MAX - 1;
 const ORPHAN: u32 = u32::MAX - 2;
 
+/// The queues of [`FlowGraph::min_cut`].
+struct Queues {
+    active: VecDeque<u32>,
+    orphans: VecDeque<u32>,
+}
+
 impl FlowGraph {
     /// An empty network on `n` inner nodes (`0..n`), with a source and a sink.
     pub fn new(n: usize) -> Self {
         FlowGraph {
             head: vec![NONE; n],
-            next: Vec::new(),
-            to: Vec::new(),
-            cap: Vec::new(),
+            arcs: Vec::new(),
             to_source: vec![0.0; n],
             to_sink: vec![0.0; n],
             tr_cap: Vec::new(),
@@ -75,10 +110,12 @@ impl FlowGraph {
     }
 
     fn arc(&mut self, u: usize, v: usize, c: f64) {
-        self.to.push(v as u32);
-        self.cap.push(c);
-        self.next.push(self.head[u]);
-        self.head[u] = (self.to.len() - 1) as u32;
+        self.arcs.push(Arc {
+            cap: c,
+            to: v as u32,
+            next: self.head[u],
+        });
+        self.head[u] = (self.arcs.len() - 1) as u32;
     }
 
     /// Adds an edge `u -> v` of capacity `c_uv` and its reverse `v -> u` of capacity `c_vu`
@@ -119,34 +156,42 @@ impl FlowGraph {
         self.tr_cap = (0..n)
             .map(|i| self.to_source[i] - self.to_sink[i])
             .collect();
-        let mut parent = vec![NONE; n];
-        let mut sink = vec![false; n];
-        let mut ts = vec![0u64; n];
-        let mut dist = vec![0u32; n];
-        let mut active = VecDeque::new();
-        let mut queued = vec![false; n];
-        let mut orphans: VecDeque<u32> = VecDeque::new();
-        for i in 0..n {
+        let mut nodes = vec![
+            Node {
+                ts: 0,
+                parent: NONE,
+                up: NONE,
+                dist: 0,
+                sink: false,
+                queued: false,
+            };
+            n
+        ];
+        let mut q = Queues {
+            active: VecDeque::new(),
+            orphans: VecDeque::new(),
+        };
+        for (i, node) in nodes.iter_mut().enumerate() {
             if self.tr_cap[i] > eps || self.tr_cap[i] < -eps {
-                sink[i] = self.tr_cap[i] < 0.0;
-                parent[i] = TERMINAL;
-                dist[i] = 1;
-                active.push_back(i as u32);
-                queued[i] = true;
+                node.sink = self.tr_cap[i] < 0.0;
+                node.parent = TERMINAL;
+                node.dist = 1;
+                q.active.push_back(i as u32);
+                node.queued = true;
             }
         }
         let mut time: u64 = 0;
         let mut current: Option<usize> = None;
         loop {
             // the node to grow from: the current one if still in a tree, else the next active
-            let i = match current.take().filter(|&i| parent[i] != NONE) {
+            let i = match current.take().filter(|&i| nodes[i].parent != NONE) {
                 Some(i) => i,
                 None => {
                     let mut found = None;
-                    while let Some(i) = active.pop_front() {
+                    while let Some(i) = q.active.pop_front() {
                         let i = i as usize;
-                        queued[i] = false;
-                        if parent[i] != NONE {
+                        nodes[i].queued = false;
+                        if nodes[i].parent != NONE {
                             found = Some(i);
                             break;
                         }
@@ -159,118 +204,117 @@ impl FlowGraph {
             };
             // growth: the arc from the source tree to the sink tree, if the trees touch
             let mut middle = NONE;
+            let ni = nodes[i];
             let mut e = self.head[i];
             while e != NONE {
                 let a = e as usize;
-                let j = self.to[a] as usize;
-                let res = if sink[i] {
-                    self.cap[a ^ 1]
+                let arc = self.arcs[a];
+                let j = arc.to as usize;
+                let res = if ni.sink {
+                    self.arcs[a ^ 1].cap
                 } else {
-                    self.cap[a]
+                    arc.cap
                 };
                 if res > eps {
-                    if parent[j] == NONE {
-                        sink[j] = sink[i];
-                        parent[j] = (a ^ 1) as u32;
-                        ts[j] = ts[i];
-                        dist[j] = dist[i] + 1;
-                        if !queued[j] {
-                            queued[j] = true;
-                            active.push_back(j as u32);
+                    let nj = &mut nodes[j];
+                    if nj.parent == NONE {
+                        nj.sink = ni.sink;
+                        nj.parent = (a ^ 1) as u32;
+                        nj.up = i as u32;
+                        nj.ts = ni.ts;
+                        nj.dist = ni.dist + 1;
+                        if !nj.queued {
+                            nj.queued = true;
+                            q.active.push_back(j as u32);
                         }
-                    } else if sink[j] != sink[i] {
-                        middle = if sink[i] { (a ^ 1) as u32 } else { a as u32 };
+                    } else if nj.sink != ni.sink {
+                        middle = if ni.sink { (a ^ 1) as u32 } else { a as u32 };
                         break;
-                    } else if ts[j] <= ts[i] && dist[j] > dist[i] {
-                        parent[j] = (a ^ 1) as u32;
-                        ts[j] = ts[i];
-                        dist[j] = dist[i] + 1;
+                    } else if nj.ts <= ni.ts && nj.dist > ni.dist {
+                        nj.parent = (a ^ 1) as u32;
+                        nj.up = i as u32;
+                        nj.ts = ni.ts;
+                        nj.dist = ni.dist + 1;
                     }
                 }
-                e = self.next[a];
+                e = arc.next;
             }
             time += 1;
             if middle == NONE {
                 continue;
             }
             current = Some(i);
-            self.augment(middle as usize, &mut parent, &mut orphans, eps);
+            self.augment(middle as usize, &mut nodes, &mut q.orphans, eps);
             // adoption
-            while let Some(o) = orphans.pop_front() {
-                self.adopt(
-                    o as usize,
-                    time,
-                    eps,
-                    (&mut parent, &sink, &mut ts, &mut dist),
-                    (&mut active, &mut queued, &mut orphans),
-                );
+            while let Some(o) = q.orphans.pop_front() {
+                self.adopt(o as usize, time, eps, &mut nodes, &mut q);
             }
         }
-        let side = (0..n).map(|i| parent[i] != NONE && !sink[i]).collect();
+        let side = nodes.iter().map(|x| x.parent != NONE && !x.sink).collect();
         (self.flow, side)
     }
 
     /// Pushes the bottleneck along source -> ... -> tail(a) -> head(a) -> ... -> sink.
-    fn augment(&mut self, a: usize, parent: &mut [u32], orphans: &mut VecDeque<u32>, eps: f64) {
-        let tail = self.to[a ^ 1] as usize;
-        let head = self.to[a] as usize;
+    fn augment(&mut self, a: usize, nodes: &mut [Node], orphans: &mut VecDeque<u32>, eps: f64) {
+        let tail = self.arcs[a ^ 1].to as usize;
+        let head = self.arcs[a].to as usize;
         // bottleneck
-        let mut b = self.cap[a];
+        let mut b = self.arcs[a].cap;
         let mut i = tail;
-        while parent[i] != TERMINAL {
-            let p = parent[i] as usize;
-            b = b.min(self.cap[p ^ 1]);
-            i = self.to[p] as usize;
+        while nodes[i].parent != TERMINAL {
+            let p = nodes[i].parent as usize;
+            b = b.min(self.arcs[p ^ 1].cap);
+            i = nodes[i].up as usize;
         }
         b = b.min(self.tr_cap[i]);
         let mut i = head;
-        while parent[i] != TERMINAL {
-            let p = parent[i] as usize;
-            b = b.min(self.cap[p]);
-            i = self.to[p] as usize;
+        while nodes[i].parent != TERMINAL {
+            let p = nodes[i].parent as usize;
+            b = b.min(self.arcs[p].cap);
+            i = nodes[i].up as usize;
         }
         b = b.min(-self.tr_cap[i]);
         // push
-        self.cap[a] -= b;
-        self.cap[a ^ 1] += b;
+        self.arcs[a].cap -= b;
+        self.arcs[a ^ 1].cap += b;
         let mut i = tail;
         loop {
-            let p = parent[i];
+            let p = nodes[i].parent;
             if p == TERMINAL {
                 self.tr_cap[i] -= b;
                 if self.tr_cap[i] <= eps {
-                    parent[i] = ORPHAN;
+                    nodes[i].parent = ORPHAN;
                     orphans.push_back(i as u32);
                 }
                 break;
             }
             let p = p as usize;
-            self.cap[p] += b;
-            self.cap[p ^ 1] -= b;
-            let up = self.to[p] as usize;
-            if self.cap[p ^ 1] <= eps {
-                parent[i] = ORPHAN;
+            self.arcs[p].cap += b;
+            self.arcs[p ^ 1].cap -= b;
+            let up = nodes[i].up as usize;
+            if self.arcs[p ^ 1].cap <= eps {
+                nodes[i].parent = ORPHAN;
                 orphans.push_back(i as u32);
             }
             i = up;
         }
         let mut i = head;
         loop {
-            let p = parent[i];
+            let p = nodes[i].parent;
             if p == TERMINAL {
                 self.tr_cap[i] += b;
                 if self.tr_cap[i] >= -eps {
-                    parent[i] = ORPHAN;
+                    nodes[i].parent = ORPHAN;
                     orphans.push_back(i as u32);
                 }
                 break;
             }
             let p = p as usize;
-            self.cap[p ^ 1] += b;
-            self.cap[p] -= b;
-            let up = self.to[p] as usize;
-            if self.cap[p] <= eps {
-                parent[i] = ORPHAN;
+            self.arcs[p ^ 1].cap += b;
+            self.arcs[p].cap -= b;
+            let up = nodes[i].up as usize;
+            if self.arcs[p].cap <= eps {
+                nodes[i].parent = ORPHAN;
                 orphans.push_back(i as u32);
             }
             i = up;
@@ -280,92 +324,100 @@ impl FlowGraph {
 
     /// Finds orphan `i` a new parent in its tree (the one nearest its terminal), or frees
     /// it: its children become orphans and its tree neighbours active.
-    #[allow(clippy::type_complexity)]
-    fn adopt(
-        &self,
-        i: usize,
-        time: u64,
-        eps: f64,
-        (parent, sink, ts, dist): (&mut [u32], &[bool], &mut [u64], &mut [u32]),
-        (active, queued, orphans): (&mut VecDeque<u32>, &mut [bool], &mut VecDeque<u32>),
-    ) {
+    fn adopt(&self, i: usize, time: u64, eps: f64, nodes: &mut [Node], q: &mut Queues) {
         const INF: u32 = u32::MAX;
-        let si = sink[i];
+        let si = nodes[i].sink;
         // residual toward i's terminal through arc e (i -> j): j -> i for the source tree
-        let res = |e: usize| if si { self.cap[e] } else { self.cap[e ^ 1] };
+        let res = |e: usize| {
+            if si {
+                self.arcs[e].cap
+            } else {
+                self.arcs[e ^ 1].cap
+            }
+        };
         let mut best = NONE;
+        let mut best_up = NONE;
         let mut d_min = INF;
         let mut e = self.head[i];
         while e != NONE {
             let a = e as usize;
-            let j = self.to[a] as usize;
-            if res(a) > eps && sink[j] == si && parent[j] != NONE {
+            let j = self.arcs[a].to as usize;
+            if res(a) > eps && nodes[j].sink == si && nodes[j].parent != NONE {
                 // the origin of j: a terminal, or an orphan (then j cannot serve)
                 let mut d: u32 = 0;
                 let mut k = j;
                 loop {
-                    if ts[k] == time {
-                        d = d.saturating_add(dist[k]);
+                    let nk = nodes[k];
+                    if nk.ts == time {
+                        d = d.saturating_add(nk.dist);
                         break;
                     }
-                    let p = parent[k];
+                    let p = nk.parent;
                     d = d.saturating_add(1);
                     if p == TERMINAL {
-                        ts[k] = time;
-                        dist[k] = 1;
+                        nodes[k].ts = time;
+                        nodes[k].dist = 1;
                         break;
                     }
                     if p == ORPHAN || p == NONE {
                         d = INF;
                         break;
                     }
-                    k = self.to[p as usize] as usize;
+                    k = nk.up as usize;
                 }
                 if d < INF {
                     if d < d_min {
                         best = a as u32;
+                        best_up = j as u32;
                         d_min = d;
                     }
                     // mark the path with its distances
                     let mut k = j;
                     let mut dk = d;
-                    while ts[k] != time {
-                        ts[k] = time;
-                        dist[k] = dk;
+                    while nodes[k].ts != time {
+                        nodes[k].ts = time;
+                        nodes[k].dist = dk;
                         dk = dk.saturating_sub(1);
-                        k = self.to[parent[k] as usize] as usize;
+                        k = nodes[k].up as usize;
                     }
                 }
             }
-            e = self.next[a];
+            e = self.arcs[a].next;
         }
         if best != NONE {
-            parent[i] = best;
-            ts[i] = time;
-            dist[i] = d_min.saturating_add(1);
+            let ni = &mut nodes[i];
+            ni.parent = best;
+            ni.up = best_up;
+            ni.ts = time;
+            ni.dist = d_min.saturating_add(1);
             return;
         }
         // no parent: free i
-        parent[i] = NONE;
+        nodes[i].parent = NONE;
         let mut e = self.head[i];
         while e != NONE {
             let a = e as usize;
-            let j = self.to[a] as usize;
-            if sink[j] == si && parent[j] != NONE {
-                if res(a) > eps && !queued[j] {
-                    queued[j] = true;
-                    active.push_back(j as u32);
+            let j = self.arcs[a].to as usize;
+            let nj = nodes[j];
+            if nj.sink == si && nj.parent != NONE {
+                if res(a) > eps && !nj.queued {
+                    nodes[j].queued = true;
+                    q.active.push_back(j as u32);
                 }
-                let p = parent[j];
-                if p != TERMINAL && p != ORPHAN && self.to[p as usize] as usize == i {
-                    parent[j] = ORPHAN;
-                    orphans.push_back(j as u32);
+                let p = nj.parent;
+                if p != TERMINAL && p != ORPHAN && nj.up as usize == i {
+                    nodes[j].parent = ORPHAN;
+                    q.orphans.push_back(j as u32);
                 }
             }
-            e = self.next[a];
+            e = self.arcs[a].next;
         }
     }
 }
+
+#[cfg(test)]
+#[path = "maxflow_reference.rs"]
+mod reference;
 
 #[cfg(test)]
 mod tests {
@@ -488,6 +540,56 @@ mod tests {
                 "{side_len}: flow {f} vs cut {cut}"
             );
             assert!(side.iter().any(|&x| x) && side.iter().any(|&x| !x));
+        }
+    }
+
+    #[test]
+    fn the_packed_layout_is_the_reference_bit_for_bit() {
+        // grids with a terminal at every node (the Potts moves' networks), capacities
+        // continuous or small integers (many ties, saturations to exactly 0), and some
+        // self-loops and parallel edges; flow value bits and every node's side must agree
+        let mut rng = ChaCha8Rng::seed_from_u64(23);
+        for trial in 0..40 {
+            let side_len = [3usize, 10, 40, 90][trial % 4];
+            let n = side_len * side_len;
+            let ints = trial % 2 == 0;
+            let mut draw = |hi: f64| {
+                if ints {
+                    rng.gen_range(0..4) as f64 * hi / 4.0
+                } else {
+                    rng.gen_range(0.0..hi)
+                }
+            };
+            let mut specs = Vec::new();
+            for i in 0..n {
+                specs.push((i, usize::MAX, draw(1.0), draw(1.0)));
+                let (r, c) = (i / side_len, i % side_len);
+                if c + 1 < side_len {
+                    specs.push((i, i + 1, draw(0.7), draw(0.7)));
+                }
+                if r + 1 < side_len {
+                    specs.push((i, i + side_len, draw(0.7), draw(0.7)));
+                }
+                if i % 17 == 0 {
+                    specs.push((i, i, draw(0.5), draw(0.5)));
+                    specs.push((i, (i * 7 + 3) % n, draw(0.5), 0.0));
+                }
+            }
+            let mut g = FlowGraph::new(n);
+            let mut r = reference::FlowGraph::new(n);
+            for &(u, v, a, b) in &specs {
+                if v == usize::MAX {
+                    g.add_terminal(u, a, b);
+                    r.add_terminal(u, a, b);
+                } else {
+                    g.add_edge(u, v, a, b);
+                    r.add_edge(u, v, a, b);
+                }
+            }
+            let (f, side) = g.min_cut();
+            let (f0, side0) = r.min_cut();
+            assert_eq!(f.to_bits(), f0.to_bits(), "trial {trial}: flow {f} vs {f0}");
+            assert_eq!(side, side0, "trial {trial}: cut");
         }
     }
 
