@@ -60,24 +60,39 @@ impl MeshInput {
 /// Python) share every cache entry; touching a file, or reformatting its numbers without
 /// changing their values, changes nothing downstream.
 pub fn mesh_digest(m: &Mesh) -> String {
+    // the bytes go to the hasher in 64 KiB pieces: the digest does not depend on how its
+    // input is split, and pieces of many 1 KiB chunks take blake3's wide (AVX2) path where
+    // one call per number went block by block (at 1.77M vertices about 0.2 s)
     let mut h = blake3::Hasher::new();
-    h.update(b"smcmr mesh v1\0");
-    h.update(&(m.vertices.len() as u64).to_le_bytes());
+    let mut buf: Vec<u8> = Vec::with_capacity(DIGEST_PIECE + 64);
+    let mut put = |h: &mut blake3::Hasher, bytes: &[u8]| {
+        buf.extend_from_slice(bytes);
+        if buf.len() >= DIGEST_PIECE {
+            h.update(&buf);
+            buf.clear();
+        }
+    };
+    put(&mut h, b"smcmr mesh v1\0");
+    put(&mut h, &(m.vertices.len() as u64).to_le_bytes());
     for v in &m.vertices {
         for c in v {
-            h.update(&c.to_le_bytes());
+            put(&mut h, &c.to_le_bytes());
         }
     }
-    h.update(&(m.triangles.len() as u64).to_le_bytes());
+    put(&mut h, &(m.triangles.len() as u64).to_le_bytes());
     for (t, s) in m.triangles.iter().zip(&m.source_face) {
         for i in t {
-            h.update(&i.to_le_bytes());
+            put(&mut h, &i.to_le_bytes());
         }
-        h.update(&s.to_le_bytes());
+        put(&mut h, &s.to_le_bytes());
     }
-    h.update(&(m.n_input_faces as u64).to_le_bytes());
+    put(&mut h, &(m.n_input_faces as u64).to_le_bytes());
+    h.update(&buf);
     h.finalize().to_hex().to_string()
 }
+
+/// Bytes per hasher call of [`mesh_digest`].
+const DIGEST_PIECE: usize = 64 << 10;
 
 /// Loads a mesh file.
 ///
@@ -1587,6 +1602,33 @@ impl StageRequest<'_> {
 mod tests {
     use super::*;
     use crate::params::SchemeName;
+
+    #[test]
+    fn the_mesh_digest_is_the_one_of_one_update_per_number() {
+        // the pieces change how the bytes reach the hasher, not the digest: cache keys made
+        // before stay valid (the embedded mesh is about 100 KiB of numbers: two pieces)
+        let (mesh, _) = embedded_mesh();
+        let m = &mesh.mesh;
+        let mut h = blake3::Hasher::new();
+        h.update(b"smcmr mesh v1\0");
+        h.update(&(m.vertices.len() as u64).to_le_bytes());
+        for v in &m.vertices {
+            for c in v {
+                h.update(&c.to_le_bytes());
+            }
+        }
+        h.update(&(m.triangles.len() as u64).to_le_bytes());
+        for (t, s) in m.triangles.iter().zip(&m.source_face) {
+            for i in t {
+                h.update(&i.to_le_bytes());
+            }
+            h.update(&s.to_le_bytes());
+        }
+        h.update(&(m.n_input_faces as u64).to_le_bytes());
+        assert!(m.vertices.len() * 24 + m.triangles.len() * 16 > DIGEST_PIECE);
+        assert_eq!(mesh_digest(m), h.finalize().to_hex().to_string());
+        assert_eq!(mesh.digest, mesh_digest(m));
+    }
 
     #[test]
     fn sdf_beside_the_spectral_chain_gives_the_sequential_artifacts() {
