@@ -1,6 +1,6 @@
 //! Boundary vertices: the endpoints of edges used by exactly one triangle.
 
-use mesh_io::Mesh;
+use mesh_io::{EdgeBuckets, Mesh};
 
 /// Marks every vertex that is an endpoint of a boundary edge, i.e. an undirected edge
 /// `{a, b}` (with `a != b`) that belongs to exactly one triangle of `mesh`.
@@ -9,59 +9,17 @@ use mesh_io::Mesh;
 /// used by no triangle are not boundary vertices. Output length = #vertices.
 /// Never fails; O(#triangles) time plus small sorts (the edges of each vertex).
 pub fn boundary_vertices(mesh: &Mesh) -> Vec<bool> {
-    // the other endpoint of every edge {a, b}, a < b, bucketed by a (a counting sort);
-    // an edge is a boundary edge when its endpoint occurs once in its bucket. At 1.77M
-    // vertices one sort of all 10.6M edges took 0.42-0.46 s of the curvature stage.
-    // buckets for every index used (an invalid mesh may index past its vertices)
-    let n = mesh
-        .triangles
-        .iter()
-        .flatten()
-        .map(|&v| v as usize + 1)
-        .max()
-        .unwrap_or(0)
-        .max(mesh.n_vertices());
-    let mut start = vec![0usize; n + 2];
-    for t in &mesh.triangles {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if a != b {
-                start[a.min(b) as usize + 2] += 1;
-            }
+    // the edges bucketed under their smaller endpoint; an edge is a boundary edge when its
+    // other endpoint occurs once in its bucket. At 1.77M vertices one sort of all 10.6M
+    // edges took 0.42-0.46 s of the curvature stage.
+    let mut buckets = EdgeBuckets::new(mesh);
+    let mut out = vec![false; buckets.n_buckets()];
+    buckets.for_each_edge(|a, b, run| {
+        if run.len() == 1 {
+            out[a as usize] = true;
+            out[b as usize] = true;
         }
-    }
-    for v in 2..n + 2 {
-        start[v] += start[v - 1];
-    }
-    let mut other = vec![0u32; start[n + 1]];
-    for t in &mesh.triangles {
-        for k in 0..3 {
-            let (a, b) = (t[k], t[(k + 1) % 3]);
-            if a != b {
-                let slot = &mut start[a.min(b) as usize + 1];
-                other[*slot] = a.max(b);
-                *slot += 1;
-            }
-        }
-    }
-    // start[a]..start[a + 1] is now bucket a
-    let mut out = vec![false; n];
-    for a in 0..n {
-        let row = &mut other[start[a]..start[a + 1]];
-        row.sort_unstable();
-        let mut i = 0;
-        while i < row.len() {
-            let mut j = i + 1;
-            while j < row.len() && row[j] == row[i] {
-                j += 1;
-            }
-            if j - i == 1 {
-                out[a] = true;
-                out[row[i] as usize] = true;
-            }
-            i = j;
-        }
-    }
+    });
     out.truncate(mesh.n_vertices());
     out
 }

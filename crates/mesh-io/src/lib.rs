@@ -34,7 +34,7 @@ pub use error::MeshError;
 pub use geometry::{
     face_areas, face_normals, triangle_area, triangle_normal, vertex_areas, vertex_normals,
 };
-pub use topology::{vertex_components, VertexGraph};
+pub use topology::{vertex_components, EdgeBuckets, VertexGraph};
 
 use std::path::Path;
 

@@ -126,66 +126,98 @@ pub fn vertex_components(graph: &VertexGraph) -> (Vec<u32>, usize) {
     csr_components(&graph.offsets, &graph.neighbors)
 }
 
+/// The triangle edges bucketed under their smaller endpoint: bucket `a` holds `(b, t)`
+/// for every edge `{a, b}`, `a < b`, of triangle `t` (degenerate edges `a == b` left
+/// out), in triangle order; a counting sort, O(#triangles). Buckets exist for every index
+/// used (an invalid mesh may index past its vertices), so `n_buckets >= n_vertices`.
+pub struct EdgeBuckets {
+    /// Bucket `a` is `entries[start[a]..start[a + 1]]`; length `n_buckets + 1`.
+    pub start: Vec<usize>,
+    /// `(other endpoint, triangle)` of every edge.
+    pub entries: Vec<(u32, u32)>,
+}
+
+impl EdgeBuckets {
+    /// Buckets the edges of `mesh`.
+    pub fn new(mesh: &Mesh) -> Self {
+        let n = mesh
+            .triangles
+            .iter()
+            .flatten()
+            .map(|&v| v as usize + 1)
+            .max()
+            .unwrap_or(0)
+            .max(mesh.n_vertices());
+        let mut start = vec![0usize; n + 2];
+        for tri in &mesh.triangles {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                if a != b {
+                    start[a.min(b) as usize + 2] += 1;
+                }
+            }
+        }
+        for v in 2..n + 2 {
+            start[v] += start[v - 1];
+        }
+        let mut entries = vec![(0u32, 0u32); start[n + 1]];
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            for k in 0..3 {
+                let (a, b) = (tri[k], tri[(k + 1) % 3]);
+                if a != b {
+                    let slot = &mut start[a.min(b) as usize + 1];
+                    entries[*slot] = (a.max(b), t as u32);
+                    *slot += 1;
+                }
+            }
+        }
+        // start[a]..start[a + 1] is now bucket a
+        start.truncate(n + 1);
+        EdgeBuckets { start, entries }
+    }
+
+    /// Number of buckets (vertex indices).
+    pub fn n_buckets(&self) -> usize {
+        self.start.len() - 1
+    }
+
+    /// Sorts every bucket and calls `f(a, b, run)` for each distinct edge `{a, b}`,
+    /// `a < b`, in increasing `(a, b)`, `run` being its entries `(b, t)` by increasing
+    /// triangle (one per triangle side on the edge).
+    pub fn for_each_edge(&mut self, mut f: impl FnMut(u32, u32, &[(u32, u32)])) {
+        for a in 0..self.n_buckets() {
+            let row = &mut self.entries[self.start[a]..self.start[a + 1]];
+            row.sort_unstable();
+            let mut i = 0;
+            while i < row.len() {
+                let mut j = i + 1;
+                while j < row.len() && row[j].0 == row[i].0 {
+                    j += 1;
+                }
+                f(a as u32, row[i].0, &row[i..j]);
+                i = j;
+            }
+        }
+    }
+}
+
 /// Every pair of distinct triangles sharing an edge, as `([a, b], t1, t2)` with vertex
 /// `a < b` and `t1 < t2`, ordered by edge then triangles. A non-manifold edge gives every
 /// pair of its triangles; degenerate edges (`a == b`) give none.
 pub fn edge_triangle_pairs(mesh: &Mesh) -> Vec<([u32; 2], u32, u32)> {
-    // (b, t) of every edge (a, b), a < b, bucketed by a (a counting sort), then each
-    // bucket sorted: the order of sorting all (a, b, t) at once, in linear time plus
-    // small sorts (3.5M triangles: the full sort was about a second)
-    // buckets for every index used (an invalid mesh may index past its vertices)
-    let n = mesh
-        .triangles
-        .iter()
-        .flatten()
-        .map(|&v| v as usize + 1)
-        .max()
-        .unwrap_or(0)
-        .max(mesh.n_vertices());
-    let mut start = vec![0usize; n + 2];
-    for tri in &mesh.triangles {
-        for k in 0..3 {
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            if a != b {
-                start[a.min(b) as usize + 2] += 1;
-            }
-        }
-    }
-    for v in 2..n + 2 {
-        start[v] += start[v - 1];
-    }
-    let mut bucket = vec![(0u32, 0u32); start[n + 1]];
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        for k in 0..3 {
-            let (a, b) = (tri[k], tri[(k + 1) % 3]);
-            if a != b {
-                let slot = &mut start[a.min(b) as usize + 1];
-                bucket[*slot] = (a.max(b), t as u32);
-                *slot += 1;
-            }
-        }
-    }
-    // start[a]..start[a + 1] is now bucket a
+    // the buckets of [`EdgeBuckets`], each sorted: the order of sorting all (a, b, t) at
+    // once, in linear time plus small sorts (3.5M triangles: the full sort was about a
+    // second)
     let mut out = Vec::new();
-    for a in 0..n {
-        let row = &mut bucket[start[a]..start[a + 1]];
-        row.sort_unstable();
-        let mut i = 0;
-        while i < row.len() {
-            let mut j = i + 1;
-            while j < row.len() && row[j].0 == row[i].0 {
-                j += 1;
-            }
-            for x in i..j {
-                for y in x + 1..j {
-                    if row[x].1 != row[y].1 {
-                        out.push(([a as u32, row[i].0], row[x].1, row[y].1));
-                    }
+    EdgeBuckets::new(mesh).for_each_edge(|a, b, run| {
+        for x in 0..run.len() {
+            for y in x + 1..run.len() {
+                if run[x].1 != run[y].1 {
+                    out.push(([a, b], run[x].1, run[y].1));
                 }
             }
-            i = j;
         }
-    }
+    });
     out
 }
 
