@@ -62,7 +62,7 @@ pub fn optimal_1d(values: &[f64], k: usize) -> Result<Clustering, Error> {
     let mut prev: Vec<f64> = (0..n).map(|j| cost(0, j)).collect();
     let mut back: Vec<Vec<u32>> = Vec::with_capacity(k);
     back.push(vec![0; n]);
-    let sums = Sums { s1: &s1, s2: &s2 };
+    let sums = Sums::new(&s1, &s2);
     for q in 1..k {
         let mut cur = vec![f64::INFINITY; n];
         let mut arg = vec![0u32; n];
@@ -123,10 +123,22 @@ pub fn optimal_1d(values: &[f64], k: usize) -> Result<Clustering, Error> {
 /// threads ([`rayon::join`]); below it one thread recurses alone.
 const PAR_FROM: usize = 1 << 15;
 
-/// The prefix sums of `x - shift` and `(x - shift)^2` in sorted order (length n + 1).
+/// The prefix sums of `x - shift` and `(x - shift)^2` in sorted order (length n + 1),
+/// and whether the CPU has AVX2 (detected once, not at each of the n rows per layer).
 struct Sums<'a> {
     s1: &'a [f64],
     s2: &'a [f64],
+    avx2: bool,
+}
+
+impl<'a> Sums<'a> {
+    fn new(s1: &'a [f64], s2: &'a [f64]) -> Self {
+        #[cfg(target_arch = "x86_64")]
+        let avx2 = std::arch::is_x86_feature_detected!("avx2");
+        #[cfg(not(target_arch = "x86_64"))]
+        let avx2 = false;
+        Sums { s1, s2, avx2 }
+    }
 }
 
 /// One DP layer: `cur[j - jlo] = min_{i in [ilo, min(ihi, j)]} prev[i-1] + cost(i, j)` and
@@ -183,8 +195,8 @@ fn layer(
 fn row_min(sums: &Sums, prev: &[f64], j: usize, ilo: usize, ihi: usize) -> (f64, usize) {
     #[cfg(target_arch = "x86_64")]
     {
-        if ihi >= ilo + 8 && std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: AVX2 is present (checked above).
+        if ihi >= ilo + 8 && sums.avx2 {
+            // SAFETY: AVX2 is present (detected in `Sums::new`).
             return unsafe { row_min_avx2(sums, prev, j, ilo, ihi) };
         }
     }
@@ -421,7 +433,7 @@ mod tests {
                 let s = s1[j + 1] - s1[i];
                 (s2[j + 1] - s2[i] - s * s / m).max(0.0)
             };
-            let sums = Sums { s1: &s1, s2: &s2 };
+            let sums = Sums::new(&s1, &s2);
             let mut prev: Vec<f64> = (0..n).map(|j| cost(0, j)).collect();
             for q in 1..n.min(6) {
                 let (mut c0, mut a0) = (vec![f64::INFINITY; n], vec![0u32; n]);
