@@ -17,6 +17,10 @@
 //! preconditioner stream, one operation less per neighbour) measured no gain: the passes
 //! wait on their gathers and streams, not on arithmetic.
 //!
+//! With eight lanes on one thread (the benchmark's meshes) the matrix pass runs over
+//! [`crate::sliced_ell8::SlicedEll8`], built once per solve: two rows side by side, the
+//! CSR loop's bits, 5-6 % off the spectral mode's solve stage (quarter of the benchmark).
+//!
 //! On one large mesh (`par`) the blocks are four lanes wide: the passes there stream from
 //! memory, and two groups of four move the bytes one group of eight does, with half its
 //! coefficient block (1.77M vertices: 170 instead of 340 MB) and each vector in half the
@@ -36,6 +40,7 @@
 
 use crate::block_cg::{BlockCgStats, PAR_ROWS};
 use crate::graph_check::InRange;
+use crate::sliced_ell8::SlicedEll8;
 use mesh_io::VertexGraph;
 use rayon::prelude::*;
 
@@ -85,9 +90,24 @@ pub(crate) fn pcg_block_f32<const L: usize>(
     assert!(a.len() == graph.neighbors.len() * L);
     let checked = InRange::new(graph);
     let k = Kernels::detect();
+    // eight lanes on one thread: the matrix passes in sliced ELLPACK (the CSR kernel's
+    // bits, see `sliced_ell8`), built once per solve
+    let ell = (L == LANES && !par)
+        .then(|| SlicedEll8::new(&checked, a))
+        .flatten();
+    let apply = |p: &[f32], q: &mut [f32]| -> [f64; L] {
+        match &ell {
+            Some(e) => {
+                let mut dot = [0.0f64; LANES];
+                e.apply_dot(&checked, a, p, q, &mut dot);
+                std::array::from_fn(|c| dot[c])
+            }
+            None => k.apply::<L>(&checked, a, p, q, par),
+        }
+    };
     let inv_diag = inverse_diagonal::<L>(graph, a);
     let mut r = vec![0.0f32; n * L];
-    k.apply::<L>(&checked, a, x, &mut r, par);
+    apply(x, &mut r);
     for (rl, &bl) in r.iter_mut().zip(rhs) {
         *rl = bl - *rl;
     }
@@ -120,7 +140,7 @@ pub(crate) fn pcg_block_f32<const L: usize>(
         if !active.iter().any(|&v| v) {
             break;
         }
-        let pq = k.apply::<L>(&checked, a, &p, &mut q, par);
+        let pq = apply(&p, &mut q);
         let mut step = [0.0f32; L];
         for c in 0..L {
             if active[c] && (pq[c].is_nan() || pq[c] <= 0.0) {
@@ -364,7 +384,7 @@ impl Kernels {
 
 /// [`Kernels::apply_rows`] in plain Rust (the fallback, and the reference of the SIMD
 /// kernels): rows `r0..r0 + q.len() / L`, their `p . q` added into `dot`.
-fn apply_scalar<const L: usize>(
+pub(crate) fn apply_scalar<const L: usize>(
     graph: &InRange<'_>,
     a: &[f32],
     p: &[f32],
@@ -572,7 +592,7 @@ macro_rules! simd_kernels {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 #[inline]
-unsafe fn halves8(v: std::arch::x86_64::__m256) -> [std::arch::x86_64::__m256d; 2] {
+pub(crate) unsafe fn halves8(v: std::arch::x86_64::__m256) -> [std::arch::x86_64::__m256d; 2] {
     use std::arch::x86_64::*;
     [
         _mm256_cvtps_pd(_mm256_castps256_ps128(v)),

@@ -46,6 +46,7 @@ mod model;
 pub mod params;
 mod pfb;
 mod sliced_ell;
+mod sliced_ell8;
 pub mod solve;
 pub mod unit_range;
 pub mod variation;

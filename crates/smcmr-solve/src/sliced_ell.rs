@@ -31,8 +31,9 @@ pub(crate) struct SlicedEll {
     /// Slice `s` holds the entry columns `start[s]..start[s + 1]`.
     start: Vec<usize>,
     /// `idx[4 k + r]`: the neighbour of row `4 s + r` in column `k` of its slice (its own
-    /// index in padding).
-    idx: Vec<i32>,
+    /// index in padding); every one `< n <= i32::MAX`, so the gather's signed 32-bit lanes
+    /// read the same bits.
+    idx: Vec<u32>,
     /// `coef[4 k + r]`: its coefficient (`-0.0` in padding).
     coef: Vec<f64>,
 }
@@ -45,37 +46,8 @@ impl SlicedEll {
         if !has_avx2() || graph.n > i32::MAX as usize {
             return None;
         }
-        let off = &graph.graph.offsets;
-        let nb = &graph.graph.neighbors;
-        assert!(a.len() == nb.len());
-        let slices = graph.n / C;
-        let mut start = Vec::with_capacity(slices + 1);
-        start.push(0);
-        for s in 0..slices {
-            let w = (0..C)
-                .map(|r| off[s * C + r + 1] - off[s * C + r])
-                .max()
-                .unwrap_or(0);
-            start.push(start[s] + w);
-        }
-        let cols = start[slices];
-        let mut idx = vec![0i32; cols * C];
-        let mut coef = vec![-0.0f64; cols * C];
-        for s in 0..slices {
-            for r in 0..C {
-                let l = s * C + r;
-                let (lo, hi) = (off[l], off[l + 1]);
-                for k in 0..start[s + 1] - start[s] {
-                    let at = (start[s] + k) * C + r;
-                    if lo + k < hi {
-                        idx[at] = nb[lo + k] as i32;
-                        coef[at] = a[lo + k];
-                    } else {
-                        idx[at] = l as i32;
-                    }
-                }
-            }
-        }
+        assert!(a.len() == graph.graph.neighbors.len());
+        let (start, idx, coef) = sliced_layout(graph, C, a, 1, -0.0);
         Some(SlicedEll {
             n: graph.n,
             start,
@@ -155,7 +127,57 @@ impl SlicedEll {
     }
 }
 
-fn has_avx2() -> bool {
+/// The sliced ELLPACK layout of `graph`'s rows in slices of `c`, for coefficients of
+/// `lanes` values per entry (`a[e * lanes..(e + 1) * lanes]`, aligned with
+/// `graph.neighbors`): slice `s` (rows `c s..c s + c`, the full slices only) holds the
+/// entry columns `start[s]..start[s + 1]`, as many as its largest degree; `idx[c k + r]`
+/// is the neighbour of row `c s + r` in column `k`, and `coef[(c k + r) * lanes..]` its
+/// coefficients. A padding entry points at its own row with `pad` in every lane. Rows
+/// past the last full slice are not in it. Cost O(n + lanes * padded entries).
+pub(crate) fn sliced_layout<T: Copy>(
+    graph: &InRange<'_>,
+    c: usize,
+    a: &[T],
+    lanes: usize,
+    pad: T,
+) -> (Vec<usize>, Vec<u32>, Vec<T>) {
+    let off = &graph.graph.offsets;
+    let nb = &graph.graph.neighbors;
+    assert!(a.len() == nb.len() * lanes);
+    let slices = graph.n / c;
+    let mut start = Vec::with_capacity(slices + 1);
+    start.push(0);
+    for s in 0..slices {
+        let w = (0..c)
+            .map(|r| off[s * c + r + 1] - off[s * c + r])
+            .max()
+            .unwrap_or(0);
+        start.push(start[s] + w);
+    }
+    let cols = start[slices];
+    let mut idx = vec![0u32; cols * c];
+    let mut coef = vec![pad; cols * c * lanes];
+    for s in 0..slices {
+        for r in 0..c {
+            let l = s * c + r;
+            let (lo, hi) = (off[l], off[l + 1]);
+            for k in 0..start[s + 1] - start[s] {
+                let at = (start[s] + k) * c + r;
+                if lo + k < hi {
+                    idx[at] = nb[lo + k];
+                    coef[at * lanes..(at + 1) * lanes]
+                        .copy_from_slice(&a[(lo + k) * lanes..(lo + k + 1) * lanes]);
+                } else {
+                    idx[at] = l as u32;
+                }
+            }
+        }
+    }
+    (start, idx, coef)
+}
+
+/// Whether the CPU has AVX2 (the sliced kernels' requirement).
+pub(crate) fn has_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
         std::arch::is_x86_feature_detected!("avx2")
