@@ -11,7 +11,9 @@ use crate::{Clustering, Error};
 ///
 /// and the optimal inertia is `D[k-1][n-1]`. The minimising `i` is monotone in `j` (the cost
 /// satisfies the quadrangle inequality), so each layer is computed by divide and conquer in
-/// O(n log n): O(k n log n) time, O(k n) memory for the back-pointers.
+/// O(n log n); of the last only `D[k-1][n-1]` is read, so it is one row over all its
+/// candidates, O(n) (the same value and minimiser, tested). O(k n log n) time, O(k n)
+/// memory for the back-pointers.
 ///
 /// Output: labels in the input order, numbered by increasing value (cluster 0 holds the
 /// smallest values); centroids = cluster means (one-element rows); inertia in squared units
@@ -37,8 +39,13 @@ pub fn optimal_1d(values: &[f64], k: usize) -> Result<Clustering, Error> {
     if k == 0 {
         return Err(Error::Parameter("k must be at least 1".into()));
     }
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+    if n > u32::MAX as usize {
+        return Err(Error::Parameter(format!(
+            "{n} values: the 1-D DP indexes at most {} (32-bit back pointers)",
+            u32::MAX
+        )));
+    }
+    let order = total_order(values);
     let distinct = 1 + order
         .windows(2)
         .filter(|w| values[w[0]] != values[w[1]])
@@ -60,10 +67,13 @@ pub fn optimal_1d(values: &[f64], k: usize) -> Result<Clustering, Error> {
         (s2[j + 1] - s2[i] - s * s / m).max(0.0)
     };
     let mut prev: Vec<f64> = (0..n).map(|j| cost(0, j)).collect();
-    let mut back: Vec<Vec<u32>> = Vec::with_capacity(k);
-    back.push(vec![0; n]);
+    // back[q - 1]: layer q's minimisers, for the layers 1..k-1 formed whole (layer 0's
+    // clusters start at 0, the last layer's start is its one row's minimiser)
+    let mut back: Vec<Vec<u32>> = Vec::with_capacity(k.saturating_sub(2));
     let sums = Sums::new(&s1, &s2);
-    for q in 1..k {
+    // layers 1..k-1 whole; of the last only D[k-1][n-1] is read (the backtrack starts
+    // there): one row over all its candidates, O(n) instead of O(n log n)
+    for q in 1..k.saturating_sub(1) {
         let mut cur = vec![f64::INFINITY; n];
         let mut arg = vec![0u32; n];
         // cur[j], arg[j] for j < q stay (INFINITY, 0), as in the reference layer
@@ -81,11 +91,22 @@ pub fn optimal_1d(values: &[f64], k: usize) -> Result<Clustering, Error> {
         back.push(arg);
         prev = cur;
     }
+    let last_start = if k > 1 {
+        row_min(&sums, &prev, n - 1, k - 1, n - 1).1
+    } else {
+        0
+    };
     // backtrack cluster starts
     let mut sorted_label = vec![0u32; n];
     let mut j = n - 1;
     for q in (0..k).rev() {
-        let i = back[q][j] as usize;
+        let i = if q == 0 {
+            0
+        } else if q == k - 1 {
+            last_start
+        } else {
+            back[q - 1][j] as usize
+        };
         for l in &mut sorted_label[i..=j] {
             *l = q as u32;
         }
@@ -117,6 +138,33 @@ pub fn optimal_1d(values: &[f64], k: usize) -> Result<Clustering, Error> {
         centroids: means.into_iter().map(|m| vec![m]).collect(),
         inertia,
     })
+}
+
+/// The indices of `values` in [`f64::total_cmp`] order, equal values in index order (the
+/// stable sort's permutation). Sorted as contiguous `(key, index)` records, the key the
+/// bits of the value mapped so that unsigned order is `total_cmp`'s: an indirect sort
+/// reads two scattered values per comparison, which at 1.77M values took 0.30 s against
+/// 0.065 s (random values, one thread, 2026-12-24).
+fn total_order(values: &[f64]) -> Vec<usize> {
+    let mut keyed: Vec<(u64, u32)> = values
+        .iter()
+        .enumerate()
+        .map(|(i, &x)| (total_key(x), i as u32))
+        .collect();
+    // the index breaks ties, so the unstable sort gives the stable one's order
+    keyed.sort_unstable();
+    keyed.into_iter().map(|(_, i)| i as usize).collect()
+}
+
+/// `x`'s bits mapped so that unsigned order is [`f64::total_cmp`]'s: negative values
+/// (sign bit set) have all bits flipped, the others only the sign bit.
+fn total_key(x: f64) -> u64 {
+    let b = x.to_bits();
+    if b >> 63 == 1 {
+        !b
+    } else {
+        b ^ (1 << 63)
+    }
 }
 
 /// Output ranges of at least this many entries split into two halves computed on two
@@ -457,9 +505,46 @@ mod tests {
                         "trial {trial} layer {q}: values differ"
                     );
                 }
+                // as the last layer, only its last entry is formed, by one row over all
+                // candidates: the divide and conquer's value and minimiser
+                let (v, i) = row_min(&sums, &prev, n - 1, q, n - 1);
+                assert_eq!(
+                    (v.to_bits(), i as u32),
+                    (c0[n - 1].to_bits(), a0[n - 1]),
+                    "trial {trial}: layer {q} as the last"
+                );
                 prev = c0;
             }
         }
+    }
+
+    /// The keyed sort gives the stable indirect sort's permutation: ties in index order,
+    /// `-0.0` before `+0.0`, negatives, subnormals and infinities in `total_cmp` order.
+    #[test]
+    fn total_order_is_the_stable_total_cmp_sort() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let specials = [
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE / 4.0,
+            -f64::MIN_POSITIVE / 4.0,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+            f64::MIN,
+            1.0,
+            -1.0,
+        ];
+        let values: Vec<f64> = (0..5000)
+            .map(|i| match i % 4 {
+                0 => specials[rng.gen_range(0..specials.len())],
+                1 => rng.gen_range(-3i32..3) as f64,
+                _ => rng.gen_range(-1e3..1e3),
+            })
+            .collect();
+        let mut expect: Vec<usize> = (0..values.len()).collect();
+        expect.sort_by(|&a, &b| values[a].total_cmp(&values[b]));
+        assert_eq!(total_order(&values), expect);
     }
 
     #[test]
