@@ -12,7 +12,15 @@ pub fn boundary_vertices(mesh: &Mesh) -> Vec<bool> {
     // the edges bucketed under their smaller endpoint; an edge is a boundary edge when its
     // other endpoint occurs once in its bucket. At 1.77M vertices one sort of all 10.6M
     // edges took 0.42-0.46 s of the curvature stage.
-    let mut buckets = EdgeBuckets::new(mesh);
+    boundary_vertices_from(mesh, &EdgeBuckets::new(mesh))
+}
+
+/// [`boundary_vertices`] from the mesh's [`EdgeBuckets`] (which
+/// [`crate::cotmatrix_from`] reads too).
+///
+/// # Panics
+/// If `buckets` are not `mesh`'s.
+pub fn boundary_vertices_from(mesh: &Mesh, buckets: &EdgeBuckets) -> Vec<bool> {
     let mut out = vec![false; buckets.n_buckets()];
     buckets.for_each_edge(|a, b, run| {
         if run.len() == 1 {

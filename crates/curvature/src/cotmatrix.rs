@@ -8,7 +8,9 @@
 //! ([`crate::massmatrix::mixed_voronoi_areas`]).
 
 use mesh_io::vec3::{cross, dot, norm, sub};
-use mesh_io::{Mesh, VertexGraph};
+#[cfg(doc)]
+use mesh_io::VertexGraph;
+use mesh_io::{EdgeBuckets, Mesh};
 
 /// Bound on every cotangent: `cot` is clamped to `[-COT_BOUND, COT_BOUND]`, i.e. angles
 /// are treated as no smaller than `atan(1/COT_BOUND)` (about 0.057 degrees) and no larger
@@ -113,34 +115,84 @@ impl CotMatrix {
 /// boundary edges get a single term, non-manifold edges one term per incident triangle.
 /// Cotangents are clamped to `[-COT_BOUND, COT_BOUND]` ([`COT_BOUND`]), so degenerate,
 /// needle and zero-area triangles give finite weights; a corner with a zero-length edge
-/// contributes 0. Triangles with a repeated vertex index add nothing.
+/// contributes 0. Triangles with a repeated vertex index add nothing (their edges are in
+/// the pattern, with weight 0 if nothing else adds to them).
 ///
 /// Input: any valid [`Mesh`]. Output: a symmetric [`CotMatrix`] on the vertex-graph
-/// pattern, dimensionless. Never fails; O(#triangles log degree) time.
+/// pattern ([`VertexGraph::new`]'s rows), dimensionless. Never fails; O(#triangles) time
+/// plus small sorts (see [`cotmatrix_from`]).
 pub fn cotmatrix(mesh: &Mesh) -> CotMatrix {
-    let g = VertexGraph::new(mesh);
-    let mut weights = vec![0.0f64; g.neighbors.len()];
-    let mut add = |i: u32, j: u32, w: f64| {
-        let (s, e) = (g.offsets[i as usize], g.offsets[i as usize + 1]);
-        if let Ok(p) = g.neighbors[s..e].binary_search(&j) {
-            weights[s + p] += w;
-        }
-    };
-    for t in &mesh.triangles {
-        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-            continue;
-        }
-        let p = t.map(|i| mesh.vertices[i as usize]);
-        for k in 0..3 {
-            let (a, b) = ((k + 1) % 3, (k + 2) % 3);
-            let c = 0.5 * clamped_cot(sub(p[a], p[k]), sub(p[b], p[k]));
-            add(t[a], t[b], c);
-            add(t[b], t[a], c);
-        }
+    cotmatrix_from(mesh, &EdgeBuckets::new(mesh))
+}
+
+/// [`cotmatrix`] from the mesh's [`EdgeBuckets`], which the caller may read again (the
+/// curvature stage's [`crate::boundary_vertices_from`] does).
+///
+/// Each distinct edge `{a, b}` is visited once, in increasing `(a, b)`, with its
+/// triangles in increasing order: its weight is `0 + c_t1 + c_t2 + ...` in triangle
+/// order, the sum the per-triangle scatter formed, and row `v` receives its neighbours
+/// below `v` (from the buckets before `v`'s) before those above, each in increasing
+/// order, so the rows come out sorted without a sort or a search. The half cotangents are
+/// formed first, in one pass over the triangles, and each edge reads its few. This
+/// replaced a scatter of every corner's term into [`VertexGraph::new`]'s rows (two binary
+/// searches per corner): the curvature command at 1.77M vertices went 1.555 / 1.477 /
+/// 1.495 -> 1.268 / 1.304 / 1.366 s (alternating binaries, 2026-12-24), with the same
+/// artifact bytes there and on all 304 benchmark meshes. Memory: 24 bytes per triangle
+/// for the half cotangents, beside the buckets' 8 per triangle side.
+///
+/// # Panics
+/// If `buckets` are not `mesh`'s, or a triangle indexes past the vertices (an invalid
+/// mesh).
+pub fn cotmatrix_from(mesh: &Mesh, buckets: &EdgeBuckets) -> CotMatrix {
+    let n = mesh.n_vertices();
+    let mut offsets = vec![0usize; n + 1];
+    buckets.for_each_edge(|a, b, _| {
+        offsets[a as usize + 1] += 1;
+        offsets[b as usize + 1] += 1;
+    });
+    for i in 0..n {
+        offsets[i + 1] += offsets[i];
     }
+    // half the cotangent at each corner, in one pass over the triangles in order (0 for
+    // a triangle with a repeated vertex, which adds nothing)
+    let half_cots: Vec<[f64; 3]> = mesh
+        .triangles
+        .iter()
+        .map(|t| {
+            if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+                return [0.0; 3];
+            }
+            let p = t.map(|i| mesh.vertices[i as usize]);
+            std::array::from_fn(|k| {
+                let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+                0.5 * clamped_cot(sub(p[a], p[k]), sub(p[b], p[k]))
+            })
+        })
+        .collect();
+    let mut fill = offsets[..n].to_vec();
+    let mut cols = vec![0u32; offsets[n]];
+    let mut weights = vec![0.0f64; offsets[n]];
+    buckets.for_each_edge(|a, b, run| {
+        let mut w = 0.0;
+        for &(_, t) in run {
+            let tri = mesh.triangles[t as usize];
+            if tri[0] == tri[1] || tri[1] == tri[2] || tri[0] == tri[2] {
+                continue;
+            }
+            // the corner opposite {a, b}
+            let k = (0..3).find(|&k| tri[k] != a && tri[k] != b).unwrap_or(0);
+            w += half_cots[t as usize][k];
+        }
+        for (i, j) in [(a, b), (b, a)] {
+            let at = &mut fill[i as usize];
+            cols[*at] = j;
+            weights[*at] = w;
+            *at += 1;
+        }
+    });
     CotMatrix {
-        offsets: g.offsets,
-        cols: g.neighbors,
+        offsets,
+        cols,
         weights,
     }
 }
@@ -148,6 +200,81 @@ pub fn cotmatrix(mesh: &Mesh) -> CotMatrix {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The per-triangle scatter into the vertex graph's rows (the implementation before
+    /// the buckets): the reference.
+    fn by_scatter(mesh: &Mesh) -> CotMatrix {
+        let g = mesh_io::VertexGraph::new(mesh);
+        let mut weights = vec![0.0f64; g.neighbors.len()];
+        let mut add = |i: u32, j: u32, w: f64| {
+            let (s, e) = (g.offsets[i as usize], g.offsets[i as usize + 1]);
+            if let Ok(p) = g.neighbors[s..e].binary_search(&j) {
+                weights[s + p] += w;
+            }
+        };
+        for t in &mesh.triangles {
+            if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+                continue;
+            }
+            let p = t.map(|i| mesh.vertices[i as usize]);
+            for k in 0..3 {
+                let (a, b) = ((k + 1) % 3, (k + 2) % 3);
+                let c = 0.5 * clamped_cot(sub(p[a], p[k]), sub(p[b], p[k]));
+                add(t[a], t[b], c);
+                add(t[b], t[a], c);
+            }
+        }
+        CotMatrix {
+            offsets: g.offsets,
+            cols: g.neighbors,
+            weights,
+        }
+    }
+
+    fn assert_same_bits(a: &CotMatrix, b: &CotMatrix) {
+        assert_eq!(a.offsets, b.offsets);
+        assert_eq!(a.cols, b.cols);
+        assert!(a
+            .weights
+            .iter()
+            .zip(&b.weights)
+            .all(|(x, y)| x.to_bits() == y.to_bits()));
+    }
+
+    /// The buckets give the scatter's pattern and weights bit for bit: on a jittered
+    /// sphere (every weight a sum of two terms in triangle order), and on a cylinder with
+    /// holes, a non-manifold fin (an edge of three triangles), triangles with a repeated
+    /// vertex (their edge in the pattern, nothing added), a duplicate triangle, a needle
+    /// and an unused vertex.
+    #[test]
+    fn buckets_give_the_scatters_bits() {
+        let mut m = crate::shapes::icosphere(1.0, 3).unwrap();
+        for (i, v) in m.vertices.iter_mut().enumerate() {
+            let s = 1.0 + 0.1 * ((i * 7919 % 101) as f64 / 101.0 - 0.5);
+            *v = v.map(|x| x * s);
+        }
+        assert_same_bits(&cotmatrix(&m), &by_scatter(&m));
+        let mut m = crate::shapes::cylinder(1.0, 2.0, 24, 9).unwrap();
+        m.triangles.retain(|t| t[0] % 7 != 3);
+        let t0 = m.triangles[10];
+        let fin = m.vertices.len() as u32;
+        m.vertices.push([5.0, 5.0, 5.0]);
+        m.vertices.push([6.0, 5.0, 5.0]); // unused
+        m.vertices.push([0.0, 0.0, 1e-9]); // a needle's tip
+        m.triangles.push([t0[0], t0[1], fin]);
+        m.triangles.push([t0[2], t0[2], fin]);
+        m.triangles.push([fin, t0[1], fin]);
+        m.triangles.push(m.triangles[3]);
+        m.triangles.push([t0[0], fin + 2, t0[1]]);
+        let nt = m.triangles.len();
+        m.source_face = (0..nt as u32).collect();
+        m.n_input_faces = nt;
+        let w = cotmatrix(&m);
+        assert_same_bits(&w, &by_scatter(&m));
+        // the fin's vertex: its edge to t0[2] only from the repeated-vertex triangle
+        assert_eq!(w.weight(fin as usize, t0[2] as usize), 0.0);
+        assert!(w.weight(t0[0] as usize, t0[1] as usize) != 0.0);
+    }
 
     #[test]
     fn clamped_cot_matches_closed_form_and_bounds() {

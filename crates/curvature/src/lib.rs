@@ -17,7 +17,7 @@ pub mod massmatrix;
 pub mod mean_curvature;
 pub mod shapes;
 
-pub use boundary::boundary_vertices;
-pub use cotmatrix::{cotmatrix, CotMatrix, COT_BOUND};
+pub use boundary::{boundary_vertices, boundary_vertices_from};
+pub use cotmatrix::{cotmatrix, cotmatrix_from, CotMatrix, COT_BOUND};
 pub use massmatrix::mixed_voronoi_areas;
 pub use mean_curvature::{mean_curvature, mean_curvature_normal};

@@ -11,11 +11,11 @@
 //! this module uses the mixed Voronoi area of Meyer et al. instead, which gives `H`
 //! itself (`1/r` on a sphere of radius `r`).
 
-use crate::boundary::boundary_vertices;
-use crate::cotmatrix::cotmatrix;
+use crate::boundary::boundary_vertices_from;
+use crate::cotmatrix::cotmatrix_from;
 use crate::massmatrix::mixed_voronoi_areas;
 use mesh_io::vec3::dot;
-use mesh_io::{vertex_normals, Mesh, VertexGraph};
+use mesh_io::{vertex_normals, EdgeBuckets, Mesh, VertexGraph};
 
 /// The mean curvature normal `(L X)_i = (1/A_i) sum_j w_ij (X_j - X_i)` of every vertex
 /// (equal to `-2 H_i N_i` on a smooth surface), in 1/(mesh units); length = #vertices.
@@ -23,7 +23,12 @@ use mesh_io::{vertex_normals, Mesh, VertexGraph};
 /// A vertex whose mixed Voronoi area is 0 (isolated, or only on zero-area triangles)
 /// gets the zero vector. No boundary treatment is applied. Never fails.
 pub fn mean_curvature_normal(mesh: &Mesh) -> Vec<[f64; 3]> {
-    let w = cotmatrix(mesh);
+    mean_curvature_normal_from(mesh, &EdgeBuckets::new(mesh))
+}
+
+/// [`mean_curvature_normal`] from the mesh's edge buckets.
+fn mean_curvature_normal_from(mesh: &Mesh, buckets: &EdgeBuckets) -> Vec<[f64; 3]> {
+    let w = cotmatrix_from(mesh, buckets);
     let area = mixed_voronoi_areas(mesh);
     let lx = w.apply3(&mesh.vertices);
     lx.into_iter()
@@ -52,9 +57,12 @@ pub fn mean_curvature_normal(mesh: &Mesh) -> Vec<[f64; 3]> {
 ///
 /// Never fails; O(#triangles log degree).
 pub fn mean_curvature(mesh: &Mesh) -> Vec<f64> {
-    let lx = mean_curvature_normal(mesh);
+    // one bucketing of the edges serves the cotangent weights and the boundary
+    let buckets = EdgeBuckets::new(mesh);
+    let lx = mean_curvature_normal_from(mesh, &buckets);
     let normals = vertex_normals(mesh);
-    let boundary = boundary_vertices(mesh);
+    let boundary = boundary_vertices_from(mesh, &buckets);
+    drop(buckets);
     let mut h: Vec<f64> = lx
         .iter()
         .zip(&normals)

@@ -128,17 +128,19 @@ pub fn vertex_components(graph: &VertexGraph) -> (Vec<u32>, usize) {
 
 /// The triangle edges bucketed under their smaller endpoint: bucket `a` holds `(b, t)`
 /// for every edge `{a, b}`, `a < b`, of triangle `t` (degenerate edges `a == b` left
-/// out), in triangle order; a counting sort, O(#triangles). Buckets exist for every index
-/// used (an invalid mesh may index past its vertices), so `n_buckets >= n_vertices`.
+/// out), sorted by `(b, t)`; a counting sort, O(#triangles), then a small sort per
+/// bucket. Buckets exist for every index used (an invalid mesh may index past its
+/// vertices), so `n_buckets >= n_vertices`.
 pub struct EdgeBuckets {
     /// Bucket `a` is `entries[start[a]..start[a + 1]]`; length `n_buckets + 1`.
-    pub start: Vec<usize>,
-    /// `(other endpoint, triangle)` of every edge.
-    pub entries: Vec<(u32, u32)>,
+    start: Vec<usize>,
+    /// `(other endpoint, triangle)` of every edge, each bucket sorted.
+    entries: Vec<(u32, u32)>,
 }
 
 impl EdgeBuckets {
-    /// Buckets the edges of `mesh`.
+    /// Buckets the edges of `mesh` and sorts each bucket (once: every reader wants them
+    /// in order).
     pub fn new(mesh: &Mesh) -> Self {
         let n = mesh
             .triangles
@@ -173,6 +175,9 @@ impl EdgeBuckets {
         }
         // start[a]..start[a + 1] is now bucket a
         start.truncate(n + 1);
+        for a in 0..n {
+            entries[start[a]..start[a + 1]].sort_unstable();
+        }
         EdgeBuckets { start, entries }
     }
 
@@ -181,13 +186,12 @@ impl EdgeBuckets {
         self.start.len() - 1
     }
 
-    /// Sorts every bucket and calls `f(a, b, run)` for each distinct edge `{a, b}`,
-    /// `a < b`, in increasing `(a, b)`, `run` being its entries `(b, t)` by increasing
-    /// triangle (one per triangle side on the edge).
-    pub fn for_each_edge(&mut self, mut f: impl FnMut(u32, u32, &[(u32, u32)])) {
+    /// Calls `f(a, b, run)` for each distinct edge `{a, b}`, `a < b`, in increasing
+    /// `(a, b)`, `run` being its entries `(b, t)` by increasing triangle (one per triangle
+    /// side on the edge).
+    pub fn for_each_edge(&self, mut f: impl FnMut(u32, u32, &[(u32, u32)])) {
         for a in 0..self.n_buckets() {
-            let row = &mut self.entries[self.start[a]..self.start[a + 1]];
-            row.sort_unstable();
+            let row = &self.entries[self.start[a]..self.start[a + 1]];
             let mut i = 0;
             while i < row.len() {
                 let mut j = i + 1;
@@ -205,7 +209,7 @@ impl EdgeBuckets {
 /// `a < b` and `t1 < t2`, ordered by edge then triangles. A non-manifold edge gives every
 /// pair of its triangles; degenerate edges (`a == b`) give none.
 pub fn edge_triangle_pairs(mesh: &Mesh) -> Vec<([u32; 2], u32, u32)> {
-    // the buckets of [`EdgeBuckets`], each sorted: the order of sorting all (a, b, t) at
+    // the sorted buckets of [`EdgeBuckets`]: the order of sorting all (a, b, t) at
     // once, in linear time plus small sorts (3.5M triangles: the full sort was about a
     // second)
     let mut out = Vec::new();
