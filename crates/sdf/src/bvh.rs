@@ -7,8 +7,12 @@
 //! when `C_t + (A_L P_L + A_R P_R) / A < P` (node visit cost `C_t = 0.5` packet tests,
 //! the best of 0, 0.25, 0.5, 1, 2 by instruction count on PSB meshes 1 and 21); nodes
 //! above 8 triangles are always split (object median when every centroid falls in one
-//! bin). Subtrees from [`PAR_BUILD_FROM`] triangles build their two children in parallel,
-//! into the layout of the sequential loop (the same tree bit for bit). The binary tree is then collapsed into a 4-wide tree (each 4-wide node takes the
+//! bin). The three axes are binned in one pass over the node's triangles, each box grown
+//! into its bins by one SSE min and max (the per-axis passes' split bit for bit, tested;
+//! the build of PSB mesh 1 took 5.97 -> 4.70 ms, of a 20k-face icosphere 18.5 -> 11.2 ms,
+//! criterion, 2026-12-24). Subtrees from [`PAR_BUILD_FROM`] triangles build their two
+//! children in parallel, into the layout of the sequential loop (the same tree bit for
+//! bit). The binary tree is then collapsed into a 4-wide tree (each 4-wide node takes the
 //! children of its binary node, repeatedly opening the inner child of largest area until
 //! it has four; Wald, Benthin, Boulos, "Getting rid of packets", IEEE RT 2008), whose
 //! four child boxes are tested at once with SSE; leaf triangles are stored in packets of
@@ -72,9 +76,11 @@ struct Pair([Node; 2]);
 
 impl Node {
     fn area(&self) -> f32 {
+        let [a, b, c] = self.lo;
+        let [d, e, f] = self.hi;
         Aabb {
-            lo: self.lo,
-            hi: self.hi,
+            lo: [a, b, c, 0.0],
+            hi: [d, e, f, 0.0],
         }
         .half_area()
     }
@@ -167,26 +173,51 @@ pub struct Bvh {
     hi: [f64; 3],
 }
 
+/// A box of the build, in the BVH's centred `f32` frame: lanes 0-2 are x, y, z, lane 3
+/// is padding (every box and centroid carries 0 there, so it never matters), so that a
+/// [`Aabb::grow`] is one SSE min and one max instead of six scalar selects.
 #[derive(Clone, Copy)]
+#[repr(C, align(16))]
 struct Aabb {
-    lo: [f32; 3],
-    hi: [f32; 3],
+    lo: [f32; 4],
+    hi: [f32; 4],
 }
 
 impl Aabb {
     const EMPTY: Aabb = Aabb {
-        lo: [f32::INFINITY; 3],
-        hi: [f32::NEG_INFINITY; 3],
+        lo: [f32::INFINITY; 4],
+        hi: [f32::NEG_INFINITY; 4],
     };
-    // plain comparisons (coordinates are finite): cheaper than NaN-aware `f32::min`
-    fn grow_point(&mut self, p: [f32; 3]) {
-        for k in 0..3 {
-            self.lo[k] = if p[k] < self.lo[k] { p[k] } else { self.lo[k] };
-            self.hi[k] = if p[k] > self.hi[k] { p[k] } else { self.hi[k] };
-        }
+    /// The box of one point (lane 3 of `p` should be 0).
+    fn point(p: [f32; 4]) -> Aabb {
+        Aabb { lo: p, hi: p }
     }
+    // plain comparisons (coordinates are finite): cheaper than NaN-aware `f32::min`;
+    // `lo = b < lo ? b : lo`, `hi = b > hi ? b : hi` per lane, which is exactly what
+    // `minps(b, lo)` and `maxps(b, hi)` compute (ties and signed zeros included)
+    fn grow_point(&mut self, p: [f32; 4]) {
+        self.grow(&Aabb::point(p));
+    }
+    #[inline]
     fn grow(&mut self, b: &Aabb) {
-        for k in 0..3 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::*;
+            // SAFETY: SSE is part of x86_64; the arrays are four f32, 16-byte aligned
+            unsafe {
+                let lo = _mm_min_ps(_mm_load_ps(b.lo.as_ptr()), _mm_load_ps(self.lo.as_ptr()));
+                let hi = _mm_max_ps(_mm_load_ps(b.hi.as_ptr()), _mm_load_ps(self.hi.as_ptr()));
+                _mm_store_ps(self.lo.as_mut_ptr(), lo);
+                _mm_store_ps(self.hi.as_mut_ptr(), hi);
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        self.grow_scalar(b);
+    }
+    /// [`Aabb::grow`] one lane at a time (the reference, and the other architectures').
+    #[cfg_attr(target_arch = "x86_64", allow(dead_code))]
+    fn grow_scalar(&mut self, b: &Aabb) {
+        for k in 0..4 {
             self.lo[k] = if b.lo[k] < self.lo[k] {
                 b.lo[k]
             } else {
@@ -273,12 +304,13 @@ impl Bvh {
             let v = mesh.triangles[t as usize].map(|i| rel(mesh.vertices[i as usize]));
             let mut b = Aabb::EMPTY;
             for p in v {
-                b.grow_point(p);
+                b.grow_point([p[0], p[1], p[2], 0.0]);
             }
             cents.push([
                 0.5 * (b.lo[0] + b.hi[0]),
                 0.5 * (b.lo[1] + b.hi[1]),
                 0.5 * (b.lo[2] + b.hi[2]),
+                0.0,
             ]);
             boxes.push(b);
             verts.push(v);
@@ -808,7 +840,7 @@ const PAR_BUILD_FROM: usize = 1 << 15;
 /// the BVH's centred `f32` frame) and the box padding.
 struct BuildCtx<'a> {
     boxes: &'a [Aabb],
-    cents: &'a [[f32; 3]],
+    cents: &'a [[f32; 4]],
     pad: f32,
 }
 
@@ -958,24 +990,38 @@ fn bin(c: f32, lo: f32, scale: f32) -> usize {
 fn best_split(
     idx: &[u32],
     boxes: &[Aabb],
-    cents: &[[f32; 3]],
+    cents: &[[f32; 4]],
     cb: &Aabb,
 ) -> Option<(usize, usize, f32)> {
-    let mut best: Option<(usize, usize, f32)> = None;
+    // the three axes' bins in one pass over the triangles (each box and centroid read
+    // once); an axis whose centroids have no extent is skipped
+    let mut scale = [0.0f32; 3];
+    let mut axes = [false; 3];
     for axis in 0..3 {
-        let (lo, hi) = (cb.lo[axis], cb.hi[axis]);
-        let ext = hi - lo;
-        if ext.is_nan() || ext <= 0.0 {
-            continue;
+        let ext = cb.hi[axis] - cb.lo[axis];
+        if !(ext.is_nan() || ext <= 0.0) {
+            scale[axis] = BINS as f32 / ext;
+            axes[axis] = true;
         }
-        let scale = BINS as f32 / ext;
-        let mut bb = [Aabb::EMPTY; BINS];
-        let mut cnt = [0u32; BINS];
-        for &i in idx {
-            let b = bin(cents[i as usize][axis], lo, scale);
-            cnt[b] += 1;
-            bb[b].grow(&boxes[i as usize]);
+    }
+    if !axes.iter().any(|&a| a) {
+        return None;
+    }
+    let mut bb = [[Aabb::EMPTY; BINS]; 3];
+    let mut cnt = [[0u32; BINS]; 3];
+    for &i in idx {
+        let (c, b) = (&cents[i as usize], &boxes[i as usize]);
+        for axis in 0..3 {
+            if axes[axis] {
+                let k = bin(c[axis], cb.lo[axis], scale[axis]);
+                cnt[axis][k] += 1;
+                bb[axis][k].grow(b);
+            }
         }
+    }
+    let mut best: Option<(usize, usize, f32)> = None;
+    for axis in (0..3).filter(|&a| axes[a]) {
+        let (bb, cnt) = (&bb[axis], &cnt[axis]);
         // sweep: left areas/counts for splits after bin k
         let mut la = [0.0f32; BINS];
         let mut lc = [0u32; BINS];
@@ -1022,6 +1068,135 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    /// [`best_split`] as it was: one pass over the triangles per axis, the boxes grown
+    /// one lane at a time (the reference of the fused SSE pass).
+    fn best_split_per_axis(
+        idx: &[u32],
+        boxes: &[Aabb],
+        cents: &[[f32; 4]],
+        cb: &Aabb,
+    ) -> Option<(usize, usize, f32)> {
+        let mut best: Option<(usize, usize, f32)> = None;
+        for axis in 0..3 {
+            let (lo, hi) = (cb.lo[axis], cb.hi[axis]);
+            let ext = hi - lo;
+            if ext.is_nan() || ext <= 0.0 {
+                continue;
+            }
+            let scale = BINS as f32 / ext;
+            let mut bb = [Aabb::EMPTY; BINS];
+            let mut cnt = [0u32; BINS];
+            for &i in idx {
+                let b = bin(cents[i as usize][axis], lo, scale);
+                cnt[b] += 1;
+                bb[b].grow_scalar(&boxes[i as usize]);
+            }
+            let mut la = [0.0f32; BINS];
+            let mut lc = [0u32; BINS];
+            let mut acc = Aabb::EMPTY;
+            let mut c = 0;
+            for k in 0..BINS {
+                acc.grow_scalar(&bb[k]);
+                c += cnt[k];
+                la[k] = acc.half_area();
+                lc[k] = c;
+            }
+            let mut acc = Aabb::EMPTY;
+            let mut c = 0;
+            for k in (1..BINS).rev() {
+                acc.grow_scalar(&bb[k]);
+                c += cnt[k];
+                let (nl, nr) = (lc[k - 1], c);
+                if nl == 0 || nr == 0 {
+                    continue;
+                }
+                let cost =
+                    la[k - 1] * nl.div_ceil(4) as f32 + acc.half_area() * nr.div_ceil(4) as f32;
+                if best.is_none_or(|b| cost < b.2) {
+                    best = Some((axis, k, cost));
+                }
+            }
+        }
+        best
+    }
+
+    /// The SSE grow is the scalar selects lane for lane (ties, signed zeros, equal
+    /// boxes), and the fused three-axis binning finds the per-axis passes' split bit for
+    /// bit, on random boxes with repeated and flat (zero-extent) centroids.
+    #[test]
+    fn fused_binning_is_the_per_axis_split() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let vals = [0.0f32, -0.0, 1.0, -1.0, 0.5];
+        for _ in 0..2000 {
+            let mut pick = || {
+                if rng.gen_range(0..3) == 0 {
+                    vals[rng.gen_range(0..vals.len())]
+                } else {
+                    rng.gen_range(-2.0f32..2.0)
+                }
+            };
+            let a = Aabb {
+                lo: [pick(), pick(), pick(), 0.0],
+                hi: [pick(), pick(), pick(), 0.0],
+            };
+            let b = Aabb {
+                lo: [pick(), pick(), pick(), 0.0],
+                hi: [pick(), pick(), pick(), 0.0],
+            };
+            let (mut x, mut y) = (a, a);
+            x.grow(&b);
+            y.grow_scalar(&b);
+            let bits = |v: &Aabb| {
+                v.lo.iter()
+                    .chain(&v.hi)
+                    .map(|f| f.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&x), bits(&y));
+        }
+        for trial in 0..200 {
+            let n = rng.gen_range(3..400);
+            let flat = trial % 5; // 0..2: that axis flat, else none
+            let mut boxes = Vec::with_capacity(n);
+            let mut cents = Vec::with_capacity(n);
+            for i in 0..n {
+                let mut c: [f32; 4] = [0, 1, 2, 3].map(|k| {
+                    if k == 3 {
+                        0.0
+                    } else if i % 5 == 0 {
+                        0.125
+                    } else {
+                        rng.gen_range(-1.0f32..1.0)
+                    }
+                });
+                if flat < 3 {
+                    c[flat] = 0.5;
+                }
+                let h: [f32; 3] = [0, 1, 2].map(|_| rng.gen_range(0.0f32..0.05));
+                boxes.push(Aabb {
+                    lo: [c[0] - h[0], c[1] - h[1], c[2] - h[2], 0.0],
+                    hi: [c[0] + h[0], c[1] + h[1], c[2] + h[2], 0.0],
+                });
+                cents.push(c);
+            }
+            let idx: Vec<u32> = (0..n as u32).filter(|i| i % 7 != 3).collect();
+            let mut cb = Aabb::EMPTY;
+            for &i in &idx {
+                cb.grow_point(cents[i as usize]);
+            }
+            let got = best_split(&idx, &boxes, &cents, &cb).map(|(a, k, c)| (a, k, c.to_bits()));
+            let want =
+                best_split_per_axis(&idx, &boxes, &cents, &cb).map(|(a, k, c)| (a, k, c.to_bits()));
+            assert_eq!(got, want, "trial {trial}");
+        }
+        // every centroid the same point: no split on any axis
+        let one = [Aabb::point([0.5, 0.5, 0.5, 0.0]); 9];
+        let cents = [[0.5f32, 0.5, 0.5, 0.0]; 9];
+        let idx: Vec<u32> = (0..9).collect();
+        let cb = Aabb::point(cents[0]);
+        assert!(best_split(&idx, &one, &cents, &cb).is_none());
+    }
+
     #[test]
     fn parallel_build_is_the_sequential_tree() {
         // random boxes, enough for three levels of parallel splits; with clustered
@@ -1038,10 +1213,10 @@ mod tests {
             };
             let h: [f32; 3] = [0, 1, 2].map(|_| rng.gen_range(0.0f32..0.01));
             boxes.push(Aabb {
-                lo: [c[0] - h[0], c[1] - h[1], c[2] - h[2]],
-                hi: [c[0] + h[0], c[1] + h[1], c[2] + h[2]],
+                lo: [c[0] - h[0], c[1] - h[1], c[2] - h[2], 0.0],
+                hi: [c[0] + h[0], c[1] + h[1], c[2] + h[2], 0.0],
             });
-            cents.push(c);
+            cents.push([c[0], c[1], c[2], 0.0]);
         }
         let ctx = BuildCtx {
             boxes: &boxes,
