@@ -249,18 +249,33 @@ impl Artifact {
         Ok(out)
     }
 
-    /// Writes atomically to `path`.
+    /// Writes atomically to `path` ([`mesh_io::write_atomic`]: temporary, fsync, rename).
     ///
     /// # Errors
     /// [`ArtifactError::Io`] naming the file.
     pub fn write(&self, path: &Path) -> Result<(), ArtifactError> {
         let bytes = self.to_bytes()?;
-        mesh_io::write_atomic(path, &bytes).map_err(|e| match e {
+        mesh_io::write_atomic(path, &bytes).map_err(|e| Self::write_error(path, e))
+    }
+
+    /// [`Artifact::write`] without the fsync ([`mesh_io::write_atomic_unsynced`]): for a
+    /// cache, whose reader verifies the digest and rebuilds an entry a power failure
+    /// damaged. Never for a file a user asked for.
+    ///
+    /// # Errors
+    /// [`ArtifactError::Io`] naming the file.
+    pub fn write_unsynced(&self, path: &Path) -> Result<(), ArtifactError> {
+        let bytes = self.to_bytes()?;
+        mesh_io::write_atomic_unsynced(path, &bytes).map_err(|e| Self::write_error(path, e))
+    }
+
+    fn write_error(path: &Path, e: mesh_io::MeshError) -> ArtifactError {
+        match e {
             mesh_io::MeshError::Io { source, .. } => {
                 ArtifactError::Io(path.display().to_string(), source)
             }
             other => ArtifactError::Corrupt(path.display().to_string(), other.to_string()),
-        })
+        }
     }
 
     /// Parses and verifies artifact bytes; `name` is used in errors.

@@ -45,6 +45,27 @@ where
     })
 }
 
+/// [`write_atomic`] without the fsync: a temporary file in the same folder, then a
+/// rename. Readers never see a half-written target while the system stays up (a process
+/// killed mid-write leaves only its temporary), but after a power failure or an operating
+/// system crash the target may come back empty or partly written. Only for files whose
+/// readers verify them and can rebuild them: the pipeline's artifact cache, whose entries
+/// carry a digest and are recomputed when it fails. There the fsync bought nothing and
+/// cost a blocked worker per entry (five to nine entries per mesh).
+///
+/// # Errors
+/// As [`write_atomic`] (but for the fsync): [`MeshError::Io`] naming `path`; the
+/// temporary is removed on every failure and an existing `path` is left unchanged.
+pub fn write_atomic_unsynced(path: &Path, contents: &[u8]) -> Result<(), MeshError> {
+    let name = path.display().to_string();
+    let tmp = temp_path(path);
+    write_temp(&tmp, |w| w.write_all(contents), |_| Ok(())).map_err(|e| MeshError::io(&name, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        MeshError::io(&name, e)
+    })
+}
+
 /// Writes a set of files atomically as a set, as far as a file system allows: every
 /// temporary is written and synced first, and only when all of them are complete are they
 /// renamed over their targets, in the order given.
@@ -279,6 +300,30 @@ mod tests {
         assert!(e.contains("fsync failed"), "{e}");
         assert_eq!(listing(&d), vec!["f.seg", "is_a_dir"]);
         assert_eq!(std::fs::read(&file).unwrap(), b"old");
+    }
+
+    #[test]
+    fn unsynced_write_replaces_the_target_and_cleans_up_on_failure() {
+        let d = tmp_dir("unsynced");
+        let target = d.join("entry.art");
+        std::fs::write(&target, b"old").unwrap();
+        write_atomic_unsynced(&target, NEW).unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), NEW);
+        assert_eq!(listing(&d), vec!["entry.art"]);
+        // create fails: the folder does not exist
+        let missing = d.join("no/such/dir/x.art");
+        let e = write_atomic_unsynced(&missing, NEW)
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with(&missing.display().to_string()), "{e}");
+        // rename fails: the target is a non-empty directory; the temporary goes
+        let dir = d.join("is_a_dir");
+        std::fs::create_dir(&dir).unwrap();
+        std::fs::write(dir.join("keep"), b"k").unwrap();
+        let e = write_atomic_unsynced(&dir, NEW).unwrap_err().to_string();
+        assert!(e.starts_with(&dir.display().to_string()), "{e}");
+        assert_eq!(listing(&d), vec!["entry.art", "is_a_dir"]);
+        assert_eq!(std::fs::read(&target).unwrap(), NEW);
     }
 
     #[test]

@@ -28,7 +28,7 @@ pub mod vtu;
 
 pub use atomic::{
     remove_stale_temporaries, write_all_atomic, write_all_atomic_with, write_atomic,
-    write_atomic_with,
+    write_atomic_unsynced, write_atomic_with,
 };
 pub use error::MeshError;
 pub use geometry::{

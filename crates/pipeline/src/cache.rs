@@ -7,7 +7,10 @@
 //! asked for (the file is the right one: a stale, copied or misplaced entry on a shared file
 //! system fails this); otherwise it is reported, recomputed and replaced. Entries are
 //! written atomically, so concurrent processes sharing one directory never see half-written
-//! files: both compute the same bytes and the last rename wins. A failure to write an entry
+//! files: both compute the same bytes and the last rename wins. They are not fsynced
+//! ([`artifact::Artifact::write_unsynced`]): an entry a power failure left empty or
+//! truncated fails its digest check and is rebuilt like any damaged one, so the sync
+//! bought nothing, while it blocked a worker for every entry written. A failure to write an entry
 //! (full disk, read-only folder) is a warning: the run carries on uncached. Without a
 //! directory every stage simply runs.
 
@@ -272,7 +275,9 @@ impl Cache {
             payload,
         )?;
         if let Some(p) = self.entry_path(&k) {
-            if let Err(e) = art.write(&p) {
+            // no fsync: an entry a power failure damaged fails its digest check and is
+            // rebuilt (module docs)
+            if let Err(e) = art.write_unsynced(&p) {
                 self.warn(format!(
                     "{e}; carrying on without caching this {} result",
                     key.stage
@@ -359,6 +364,46 @@ mod tests {
                     assert!(cached);
                 }
             }
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// What a power failure can leave of an unsynced entry (empty, cut short, its blocks
+    /// zeroed) is found damaged and rebuilt, and the rebuilt entry is whole.
+    #[test]
+    fn an_entry_a_power_failure_damaged_is_rebuilt() {
+        let dir = std::env::temp_dir().join(format!("smcmr-cache-cut-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let k = key("solve", 7);
+        let c = Cache::new(Some(&dir)).unwrap();
+        c.get_or_compute(k.clone(), || Ok((labels(50), NoMeta {})))
+            .unwrap();
+        let path = c.entry_path(&k.key()).unwrap();
+        let whole = std::fs::read(&path).unwrap();
+        let damaged: Vec<Vec<u8>> = vec![
+            Vec::new(),
+            whole[..whole.len() / 2].to_vec(),
+            whole[..whole.len() - 1].to_vec(),
+            vec![0u8; whole.len()],
+        ];
+        for (i, bytes) in damaged.iter().enumerate() {
+            std::fs::write(&path, bytes).unwrap();
+            let c = Cache::new(Some(&dir)).unwrap();
+            let (art, cached) = c
+                .get_or_compute(k.clone(), || Ok((labels(50), NoMeta {})))
+                .unwrap();
+            assert!(!cached, "damage {i}");
+            assert_eq!(art.payload, labels(50));
+            assert_eq!(c.stats.rebuilt.load(Ordering::Relaxed), 1, "damage {i}");
+            assert!(
+                c.warnings
+                    .lock()
+                    .unwrap()
+                    .join("\n")
+                    .contains("damaged cache entry"),
+                "damage {i}"
+            );
+            assert_eq!(std::fs::read(&path).unwrap(), whole, "damage {i}");
         }
         let _ = std::fs::remove_dir_all(&dir);
     }
