@@ -2,8 +2,6 @@
 
 use crate::mesh_edges::MeshEdges;
 use mesh_io::Mesh;
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
 /// The mesh's edge graph with Euclidean edge lengths, in CSR form, as `psb_eval.py` builds
 /// it: loops are dropped, and a zero-length edge gets the length `1e-12 x` the mean positive
@@ -86,6 +84,117 @@ impl EdgeGraph {
     fn distances_until(&self, sources: &[bool], targets: Option<&[bool]>) -> Vec<f64> {
         let n = self.offsets.len().saturating_sub(1);
         let mut dist = vec![f64::INFINITY; n];
+        let mut heap = RadixHeap::new();
+        for (v, _) in sources.iter().enumerate().take(n).filter(|(_, &s)| s) {
+            dist[v] = 0.0;
+            heap.push(0.0, v as u32);
+        }
+        let is_target = |v: usize| targets.is_none_or(|t| t.get(v).copied().unwrap_or(false));
+        let mut pending = match targets {
+            Some(t) => t.iter().take(n).filter(|&&x| x).count(),
+            None => usize::MAX,
+        };
+        let mut settled = vec![false; if targets.is_some() { n } else { 0 }];
+        while let Some((d, u)) = heap.pop() {
+            let u = u as usize;
+            if d > dist[u] {
+                continue;
+            }
+            if targets.is_some() && is_target(u) && !std::mem::replace(&mut settled[u], true) {
+                pending -= 1;
+                if pending == 0 {
+                    break;
+                }
+            }
+            for k in self.offsets[u]..self.offsets[u + 1] {
+                let v = self.targets[k] as usize;
+                let nd = d + self.lengths[k];
+                if nd < dist[v] {
+                    dist[v] = nd;
+                    heap.push(nd, v as u32);
+                }
+            }
+        }
+        dist
+    }
+}
+
+/// A monotone priority queue of `(distance, vertex)` for Dijkstra (a radix heap: Ahuja,
+/// Mehlhorn, Orlin, Tarjan, "Faster algorithms for the shortest path problem", J. ACM
+/// 37(2), 1990, on the bits of the `f64` key). Keys are non-negative, so their bits order
+/// as the numbers do, and every key pushed is at least the last one popped (Dijkstra
+/// pushes `d(u) + w >= d(u)`): an entry goes to the bucket of the highest bit in which
+/// its key differs from the last popped key; a pop takes bucket 0 (keys equal to it), or
+/// else first moves the lowest nonempty bucket down around its minimum. Each entry moves
+/// at most 64 times, in practice a few; a push is O(1).
+///
+/// Among equal keys the pops come in another order than a binary heap's that breaks ties
+/// by vertex, and that changes no distance: a vertex's final distance is the smallest
+/// `d(u) + w(u, v)` over its neighbours `u` settled before it, whatever the order of
+/// equal keys (a neighbour settled after `v` cannot lower it: `d(u) + w >= d(u) >=
+/// d(v)`), so every entry is the binary heap's bit for bit (tested). That heap
+/// (`std::collections::BinaryHeap`, 16-byte entries compared by `total_cmp`) took a third
+/// of a scored benchmark run's CPU.
+struct RadixHeap {
+    /// The last key popped (bits).
+    last: u64,
+    buckets: [Vec<(u64, u32)>; 65],
+}
+
+impl RadixHeap {
+    fn new() -> Self {
+        RadixHeap {
+            last: 0,
+            buckets: std::array::from_fn(|_| Vec::new()),
+        }
+    }
+
+    /// Bucket of `key` relative to `last`: 0 when equal, else 1 + the highest bit in
+    /// which they differ.
+    #[inline]
+    fn bucket(key: u64, last: u64) -> usize {
+        64 - (key ^ last).leading_zeros() as usize
+    }
+
+    /// Pushes `d >= 0`, not below the last popped key (debug-checked).
+    #[inline]
+    fn push(&mut self, d: f64, v: u32) {
+        let key = d.to_bits();
+        debug_assert!(d >= 0.0 && key >= self.last);
+        self.buckets[Self::bucket(key, self.last)].push((key, v));
+    }
+
+    /// The entry of smallest key, `None` when empty.
+    fn pop(&mut self) -> Option<(f64, u32)> {
+        if self.buckets[0].is_empty() {
+            let i = (1..65).find(|&i| !self.buckets[i].is_empty())?;
+            let mut moved = std::mem::take(&mut self.buckets[i]);
+            let min = moved.iter().map(|e| e.0).min()?;
+            self.last = min;
+            for &(key, v) in &moved {
+                // the keys of bucket i agree with `min` above bit i - 1: each lands in
+                // a bucket below i
+                self.buckets[Self::bucket(key, min)].push((key, v));
+            }
+            // keep the vector's capacity for the next entries of bucket i
+            moved.clear();
+            self.buckets[i] = moved;
+        }
+        let (key, v) = self.buckets[0].pop()?;
+        Some((f64::from_bits(key), v))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cmp::Ordering;
+    use std::collections::BinaryHeap;
+
+    /// The search as it was, on a binary heap ordered by (distance, vertex): the reference.
+    fn reference(g: &EdgeGraph, sources: &[bool], targets: Option<&[bool]>) -> Vec<f64> {
+        let n = g.offsets.len().saturating_sub(1);
+        let mut dist = vec![f64::INFINITY; n];
         let mut heap = BinaryHeap::new();
         for (v, _) in sources.iter().enumerate().take(n).filter(|(_, &s)| s) {
             dist[v] = 0.0;
@@ -108,9 +217,9 @@ impl EdgeGraph {
                     break;
                 }
             }
-            for k in self.offsets[u]..self.offsets[u + 1] {
-                let v = self.targets[k] as usize;
-                let nd = d + self.lengths[k];
+            for k in g.offsets[u]..g.offsets[u + 1] {
+                let v = g.targets[k] as usize;
+                let nd = d + g.lengths[k];
                 if nd < dist[v] {
                     dist[v] = nd;
                     heap.push(Item(nd, v as u32));
@@ -119,32 +228,139 @@ impl EdgeGraph {
         }
         dist
     }
-}
 
-/// Min-heap entry (distance, vertex).
-#[derive(PartialEq)]
-struct Item(f64, u32);
+    /// Min-heap entry (distance, vertex).
+    #[derive(PartialEq)]
+    struct Item(f64, u32);
 
-impl Eq for Item {}
+    impl Eq for Item {}
 
-impl PartialOrd for Item {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
+    impl PartialOrd for Item {
+        fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+            Some(self.cmp(other))
+        }
     }
-}
 
-impl Ord for Item {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .0
-            .total_cmp(&self.0)
-            .then_with(|| other.1.cmp(&self.1))
+    impl Ord for Item {
+        fn cmp(&self, other: &Self) -> Ordering {
+            other
+                .0
+                .total_cmp(&self.0)
+                .then_with(|| other.1.cmp(&self.1))
+        }
     }
-}
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+    /// The radix heap's search gives the binary heap's distances bit for bit, full and
+    /// target-limited (at the targets), on an icosphere with jittered vertices (every
+    /// length distinct), on a grid with exactly equal lengths (many equal keys: ties
+    /// popped in another order) and with zero-length edges (the tiny lengths).
+    #[test]
+    fn radix_heap_search_is_the_binary_heap_search() {
+        let mut state = 99u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut sphere = curvature::shapes::icosphere(1.0, 3).unwrap();
+        for p in &mut sphere.vertices {
+            for x in p.iter_mut() {
+                *x += (next() % 1000) as f64 * 1e-5;
+            }
+        }
+        let n = 12u32;
+        let mut v = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                v.push([i as f64, j as f64, 0.0]);
+            }
+        }
+        let mut t = Vec::new();
+        for j in 0..n - 1 {
+            for i in 0..n - 1 {
+                let a = j * n + i;
+                t.push([a, a + 1, a + n + 1]);
+                t.push([a, a + n + 1, a + n]);
+            }
+        }
+        let grid = Mesh::from_triangles(v.clone(), t.clone()).unwrap();
+        // the grid with column 5 collapsed onto column 4: zero-length edges
+        let mut v0 = v;
+        for j in 0..n as usize {
+            v0[j * n as usize + 5] = v0[j * n as usize + 4];
+        }
+        let collapsed = Mesh::from_triangles(v0, t).unwrap();
+        for m in [&sphere, &grid, &collapsed] {
+            let g = EdgeGraph::new(m, &MeshEdges::new(m));
+            let nv = m.n_vertices();
+            for trial in 0..30 {
+                let src: Vec<bool> = (0..nv).map(|_| next() % (5 + trial) == 0).collect();
+                let tgt: Vec<bool> = (0..nv).map(|_| next() % 4 == 0).collect();
+                let bits = |d: &[f64]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&g.distances_from(&src)),
+                    bits(&reference(&g, &src, None))
+                );
+                let (got, want) = (g.distances_to(&src, &tgt), reference(&g, &src, Some(&tgt)));
+                for v in (0..nv).filter(|&v| tgt[v]) {
+                    assert_eq!(
+                        got[v].to_bits(),
+                        want[v].to_bits(),
+                        "trial {trial} vertex {v}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// Pops come in key order for any monotone sequence of pushes (Dijkstra's pattern:
+    /// each push at least the last pop), with equal keys, zero and large keys.
+    #[test]
+    fn radix_heap_pops_in_key_order() {
+        let mut state = 7u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut h = RadixHeap::new();
+        let mut all = Vec::new();
+        let mut last = 0.0f64;
+        let mut popped = Vec::new();
+        for round in 0..2000 {
+            for _ in 0..(next() % 4) {
+                let step = match next() % 4 {
+                    0 => 0.0,
+                    1 => (next() % 3) as f64,
+                    2 => (next() % 1000) as f64 * 1e-9,
+                    _ => (next() % 1000) as f64 * 1e6,
+                };
+                let d = last + step;
+                h.push(d, round as u32);
+                all.push(d);
+            }
+            if next() % 3 != 0 {
+                if let Some((d, _)) = h.pop() {
+                    assert!(d >= last);
+                    last = d;
+                    popped.push(d);
+                }
+            }
+        }
+        while let Some((d, _)) = h.pop() {
+            assert!(d >= last);
+            last = d;
+            popped.push(d);
+        }
+        // every pushed key came out once, in non-decreasing order
+        all.sort_by(f64::total_cmp);
+        let mut sorted = popped.clone();
+        sorted.sort_by(f64::total_cmp);
+        assert_eq!(sorted, all);
+        assert!(popped.windows(2).all(|w| w[0] <= w[1]));
+    }
 
     #[test]
     fn strip_distances_are_path_lengths() {
