@@ -25,6 +25,7 @@ use crate::params::{flag, show, Cleanup, Feature, KChoice, Method, Params, RayBa
 use artifact::{Artifact, Domain, Eigen, Field, Labels, Payload, Sparse};
 use mesh_io::{Mesh, VertexGraph};
 use serde_json::json;
+use std::cell::OnceCell;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -640,20 +641,6 @@ impl<'a> Run<'a> {
         &self.timings
     }
 
-    /// The vertex graph (computed once, timed as `graph`).
-    pub fn graph(&mut self) -> &VertexGraph {
-        let (mesh, timings) = (&self.mesh.mesh, &mut self.timings);
-        self.graph.get_or_insert_with(|| {
-            let t = Instant::now();
-            let g = VertexGraph::new(mesh);
-            timings.push(Timing {
-                stage: "graph".into(),
-                seconds: t.elapsed().as_secs_f64(),
-            });
-            g
-        })
-    }
-
     fn record(&mut self, stage: Stage, art: Artifact, cached: bool, t: Instant) {
         let seconds = t.elapsed().as_secs_f64();
         notify(self.on_stage, &self.mesh.source, stage, seconds, cached);
@@ -798,10 +785,7 @@ impl<'a> Run<'a> {
                 self.ensure(u)?;
             }
         }
-        if stage == Stage::Solve {
-            self.graph();
-        }
-        let t = Instant::now();
+        let mut t = Instant::now();
         let (c, m, p, k) = (self.cache, self.mesh, self.params, self.k);
         let (art, cached) = match stage {
             Stage::Curvature => curvature(c, m)?,
@@ -838,24 +822,48 @@ impl<'a> Run<'a> {
                 } else {
                     None
                 };
-                let g = self
-                    .graph
-                    .as_ref()
-                    .ok_or_else(|| Error::stage(&m.source, "solve", "internal: no graph"))?;
-                match p.feature {
-                    Feature::SpectralSdf => {
-                        // each part as in its own mode (same keys: cached single-mode u*
-                        // are reused), then stacked with their group in the channel names
-                        let mut parts = Vec::new();
-                        for f in p.feature.parts() {
-                            let pp = p.part(*f);
-                            let feature = self.art(Stage::of_feature(*f))?;
-                            parts.push((*f, solve(c, m, g, feature, h, &pp)?));
+                // the vertex graph only when a solve is computed (a cached u*, as after
+                // a change of K, needs none), built at most once and timed as `graph`
+                let built: OnceCell<(VertexGraph, f64)> = OnceCell::new();
+                let r = {
+                    let have = self.graph.as_ref();
+                    let g = || -> &VertexGraph {
+                        have.unwrap_or_else(|| {
+                            &built
+                                .get_or_init(|| {
+                                    let t = Instant::now();
+                                    let g = VertexGraph::new(&m.mesh);
+                                    (g, t.elapsed().as_secs_f64())
+                                })
+                                .0
+                        })
+                    };
+                    match p.feature {
+                        Feature::SpectralSdf => {
+                            // each part as in its own mode (same keys: cached single-mode
+                            // u* are reused), then stacked with their group in the
+                            // channel names
+                            let mut parts = Vec::new();
+                            for f in p.feature.parts() {
+                                let pp = p.part(*f);
+                                let feature = self.art(Stage::of_feature(*f))?;
+                                parts.push((*f, solve(c, m, &g, feature, h, &pp)?));
+                            }
+                            stack_solves(c, m, &parts)
                         }
-                        stack_solves(c, m, &parts)?
+                        _ => solve(c, m, &g, self.art(Stage::of_feature(p.feature))?, h, p),
                     }
-                    _ => solve(c, m, g, self.art(Stage::of_feature(p.feature))?, h, p)?,
+                };
+                if let Some((g, seconds)) = built.into_inner() {
+                    // the solve's own time leaves the graph's out
+                    t += std::time::Duration::from_secs_f64(seconds);
+                    self.timings.push(Timing {
+                        stage: "graph".into(),
+                        seconds,
+                    });
+                    self.graph = Some(g);
                 }
+                r?
             }
             Stage::Cluster => {
                 // why u* may be too flat for K parts, for the error message
@@ -1245,10 +1253,10 @@ pub fn beta_factor(h: &[f64]) -> Vec<f64> {
 }
 
 /// Stage `solve`: u* (step 1), one channel per channel of f.
-fn solve(
+fn solve<'g>(
     cache: &Cache,
     m: &MeshInput,
-    graph: &VertexGraph,
+    graph: &dyn Fn() -> &'g VertexGraph,
     feature: &Artifact,
     h: Option<&Artifact>,
     p: &Params,
@@ -1274,7 +1282,7 @@ fn solve(
             Some(h) => Some(beta_factor(field(h, m, "solve")?.channel(0))),
             None => None,
         };
-        let s = smcmr_solve::solve(graph, &f, &sp, bf.as_deref())
+        let s = smcmr_solve::solve(graph(), &f, &sp, bf.as_deref())
             .map_err(|e| Error::stage(&m.source, "solve", e))?;
         let names = (0..s.u.len()).map(|c| format!("u{c}")).collect();
         Ok((
@@ -1628,6 +1636,41 @@ mod tests {
         assert!(m.vertices.len() * 24 + m.triangles.len() * 16 > DIGEST_PIECE);
         assert_eq!(mesh_digest(m), h.finalize().to_hex().to_string());
         assert_eq!(mesh.digest, mesh_digest(m));
+    }
+
+    /// The vertex graph is built only for a solve that is computed: a run whose u* comes
+    /// from the cache (another K) times no `graph`, and its labels are those of a run
+    /// without a cache.
+    #[test]
+    fn a_cached_solve_builds_no_graph() {
+        let (mesh, _) = embedded_mesh();
+        let dir = std::env::temp_dir().join(format!("smcmr-lazy-graph-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cache = Cache::new(Some(&dir)).unwrap();
+        let p = Params {
+            feature: Feature::Sdf,
+            ..Params::default()
+        };
+        let stages = |run: &Run| -> Vec<String> {
+            let mut v: Vec<String> = run.timings().iter().map(|t| t.stage.clone()).collect();
+            v.sort();
+            v
+        };
+        let mut first = Run::new(&cache, &mesh, &p, 3);
+        first.get(Stage::Labels).unwrap();
+        assert!(stages(&first).contains(&"graph".to_string()));
+        let mut again = Run::new(&cache, &mesh, &p, 4);
+        let labels = again.get(Stage::Labels).unwrap().clone();
+        assert!(
+            !stages(&again).contains(&"graph".to_string()),
+            "{:?}",
+            stages(&again)
+        );
+        let uncached = Cache::new(None).unwrap();
+        let mut fresh = Run::new(&uncached, &mesh, &p, 4);
+        assert_eq!(fresh.get(Stage::Labels).unwrap().payload, labels.payload);
+        assert!(stages(&fresh).contains(&"graph".to_string()));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
