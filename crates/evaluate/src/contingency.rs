@@ -137,13 +137,7 @@ mod tests {
     /// face order within each cell either way), on random labels with many small areas.
     #[test]
     fn dense_and_sorted_paths_agree_bit_for_bit() {
-        let mut state = 99u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::test_util::xorshift(99);
         for (n, k1, k2) in [(1000usize, 7usize, 11usize), (500, 3, 40), (64, 64, 64)] {
             let l1: Vec<u32> = (0..n).map(|_| (next() % k1 as u64) as u32).collect();
             let l2: Vec<u32> = (0..n).map(|_| (next() % k2 as u64) as u32).collect();

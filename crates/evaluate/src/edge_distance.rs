@@ -82,9 +82,19 @@ impl EdgeGraph {
     }
 
     fn distances_until(&self, sources: &[bool], targets: Option<&[bool]>) -> Vec<f64> {
+        self.search(RadixHeap::new(), sources, targets)
+    }
+
+    /// Dijkstra from `sources` on the queue `heap` (empty), stopping once every target is
+    /// settled (all vertices without `targets`).
+    fn search<Q: MinQueue>(
+        &self,
+        mut heap: Q,
+        sources: &[bool],
+        targets: Option<&[bool]>,
+    ) -> Vec<f64> {
         let n = self.offsets.len().saturating_sub(1);
         let mut dist = vec![f64::INFINITY; n];
-        let mut heap = RadixHeap::new();
         for (v, _) in sources.iter().enumerate().take(n).filter(|(_, &s)| s) {
             dist[v] = 0.0;
             heap.push(0.0, v as u32);
@@ -116,6 +126,22 @@ impl EdgeGraph {
             }
         }
         dist
+    }
+}
+
+/// The priority queue of [`EdgeGraph::search`]: `(distance, vertex)` entries, the smallest
+/// distance first; pushes are never below the last pop (Dijkstra's pattern).
+trait MinQueue {
+    fn push(&mut self, d: f64, v: u32);
+    fn pop(&mut self) -> Option<(f64, u32)>;
+}
+
+impl MinQueue for RadixHeap {
+    fn push(&mut self, d: f64, v: u32) {
+        RadixHeap::push(self, d, v);
+    }
+    fn pop(&mut self) -> Option<(f64, u32)> {
+        RadixHeap::pop(self)
     }
 }
 
@@ -191,42 +217,19 @@ mod tests {
     use std::cmp::Ordering;
     use std::collections::BinaryHeap;
 
-    /// The search as it was, on a binary heap ordered by (distance, vertex): the reference.
+    /// The search on the binary heap it used before, ordered by (distance, vertex): the
+    /// reference of the radix heap.
     fn reference(g: &EdgeGraph, sources: &[bool], targets: Option<&[bool]>) -> Vec<f64> {
-        let n = g.offsets.len().saturating_sub(1);
-        let mut dist = vec![f64::INFINITY; n];
-        let mut heap = BinaryHeap::new();
-        for (v, _) in sources.iter().enumerate().take(n).filter(|(_, &s)| s) {
-            dist[v] = 0.0;
-            heap.push(Item(0.0, v as u32));
+        g.search(BinaryHeap::<Item>::new(), sources, targets)
+    }
+
+    impl MinQueue for BinaryHeap<Item> {
+        fn push(&mut self, d: f64, v: u32) {
+            BinaryHeap::push(self, Item(d, v));
         }
-        let is_target = |v: usize| targets.is_none_or(|t| t.get(v).copied().unwrap_or(false));
-        let mut pending = match targets {
-            Some(t) => t.iter().take(n).filter(|&&x| x).count(),
-            None => usize::MAX,
-        };
-        let mut settled = vec![false; if targets.is_some() { n } else { 0 }];
-        while let Some(Item(d, u)) = heap.pop() {
-            let u = u as usize;
-            if d > dist[u] {
-                continue;
-            }
-            if targets.is_some() && is_target(u) && !std::mem::replace(&mut settled[u], true) {
-                pending -= 1;
-                if pending == 0 {
-                    break;
-                }
-            }
-            for k in g.offsets[u]..g.offsets[u + 1] {
-                let v = g.targets[k] as usize;
-                let nd = d + g.lengths[k];
-                if nd < dist[v] {
-                    dist[v] = nd;
-                    heap.push(Item(nd, v as u32));
-                }
-            }
+        fn pop(&mut self) -> Option<(f64, u32)> {
+            BinaryHeap::pop(self).map(|Item(d, v)| (d, v))
         }
-        dist
     }
 
     /// Min-heap entry (distance, vertex).
@@ -256,41 +259,21 @@ mod tests {
     /// popped in another order) and with zero-length edges (the tiny lengths).
     #[test]
     fn radix_heap_search_is_the_binary_heap_search() {
-        let mut state = 99u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::test_util::xorshift(99);
         let mut sphere = curvature::shapes::icosphere(1.0, 3).unwrap();
         for p in &mut sphere.vertices {
             for x in p.iter_mut() {
                 *x += (next() % 1000) as f64 * 1e-5;
             }
         }
-        let n = 12u32;
-        let mut v = Vec::new();
-        for j in 0..n {
-            for i in 0..n {
-                v.push([i as f64, j as f64, 0.0]);
-            }
-        }
-        let mut t = Vec::new();
-        for j in 0..n - 1 {
-            for i in 0..n - 1 {
-                let a = j * n + i;
-                t.push([a, a + 1, a + n + 1]);
-                t.push([a, a + n + 1, a + n]);
-            }
-        }
-        let grid = Mesh::from_triangles(v.clone(), t.clone()).unwrap();
+        let n = 12;
+        let grid = crate::test_util::grid(n);
         // the grid with column 5 collapsed onto column 4: zero-length edges
-        let mut v0 = v;
-        for j in 0..n as usize {
-            v0[j * n as usize + 5] = v0[j * n as usize + 4];
+        let mut v0 = grid.vertices.clone();
+        for j in 0..n {
+            v0[j * n + 5] = v0[j * n + 4];
         }
-        let collapsed = Mesh::from_triangles(v0, t).unwrap();
+        let collapsed = Mesh::from_triangles(v0, grid.triangles.clone()).unwrap();
         for m in [&sphere, &grid, &collapsed] {
             let g = EdgeGraph::new(m, &MeshEdges::new(m));
             let nv = m.n_vertices();
@@ -318,13 +301,7 @@ mod tests {
     /// each push at least the last pop), with equal keys, zero and large keys.
     #[test]
     fn radix_heap_pops_in_key_order() {
-        let mut state = 7u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::test_util::xorshift(7);
         let mut h = RadixHeap::new();
         let mut all = Vec::new();
         let mut last = 0.0f64;
@@ -398,13 +375,7 @@ mod tests {
         let m = curvature::shapes::icosphere(1.0, 3).unwrap();
         let g = EdgeGraph::new(&m, &MeshEdges::new(&m));
         let n = m.n_vertices();
-        let mut state = 12345u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::test_util::xorshift(12345);
         for trial in 0..20 {
             let src: Vec<bool> = (0..n).map(|_| next() % 50 == 0).collect();
             let tgt: Vec<bool> = (0..n).map(|_| next() % (3 + trial) == 0).collect();

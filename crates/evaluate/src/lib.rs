@@ -246,19 +246,32 @@ pub fn mean_scores(rows: &[Scores]) -> Scores {
     }
 }
 
+/// Helpers of the crate's tests.
 #[cfg(test)]
-mod tests {
-    use super::*;
+pub(crate) mod test_util {
+    use mesh_io::Mesh;
 
-    /// A 4 x 4 grid of unit squares in the plane z = 0, two triangles per square (32 faces).
-    fn grid() -> Mesh {
-        let n = 5u32;
+    /// A deterministic xorshift64 stream from `seed` (nonzero).
+    pub(crate) fn xorshift(seed: u64) -> impl FnMut() -> u64 {
+        let mut state = seed;
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        }
+    }
+
+    /// An `(n - 1) x (n - 1)` grid of unit squares in the plane z = 0 (vertex `j n + i` at
+    /// `(i, j)`), two triangles per square.
+    pub(crate) fn grid(n: usize) -> Mesh {
         let mut v = Vec::new();
         for j in 0..n {
             for i in 0..n {
                 v.push([i as f64, j as f64, 0.0]);
             }
         }
+        let n = n as u32;
         let mut t = Vec::new();
         for j in 0..n - 1 {
             for i in 0..n - 1 {
@@ -268,6 +281,16 @@ mod tests {
             }
         }
         Mesh::from_triangles(v, t).unwrap()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 4 x 4 grid of unit squares in the plane z = 0, two triangles per square (32 faces).
+    fn grid() -> Mesh {
+        crate::test_util::grid(5)
     }
 
     /// Left half (x < 2) label 0, right half 1.

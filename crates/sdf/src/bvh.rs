@@ -1021,34 +1021,45 @@ fn best_split(
     }
     let mut best: Option<(usize, usize, f32)> = None;
     for axis in (0..3).filter(|&a| axes[a]) {
-        let (bb, cnt) = (&bb[axis], &cnt[axis]);
-        // sweep: left areas/counts for splits after bin k
-        let mut la = [0.0f32; BINS];
-        let mut lc = [0u32; BINS];
-        let mut acc = Aabb::EMPTY;
-        let mut c = 0;
-        for k in 0..BINS {
-            acc.grow(&bb[k]);
-            c += cnt[k];
-            la[k] = acc.half_area();
-            lc[k] = c;
-        }
-        let mut acc = Aabb::EMPTY;
-        let mut c = 0;
-        for k in (1..BINS).rev() {
-            acc.grow(&bb[k]);
-            c += cnt[k];
-            let (nl, nr) = (lc[k - 1], c);
-            if nl == 0 || nr == 0 {
-                continue;
-            }
-            let cost = la[k - 1] * nl.div_ceil(4) as f32 + acc.half_area() * nr.div_ceil(4) as f32;
-            if best.is_none_or(|b| cost < b.2) {
-                best = Some((axis, k, cost));
-            }
-        }
+        sweep(axis, &bb[axis], &cnt[axis], &mut best);
     }
     best
+}
+
+/// The SAH sweep over one axis's bins: every split after bin `k - 1` with both sides
+/// nonempty, its cost `A_L P_L + A_R P_R`, into `best` when strictly cheaper (so the first
+/// axis and the highest `k` win ties).
+fn sweep(
+    axis: usize,
+    bb: &[Aabb; BINS],
+    cnt: &[u32; BINS],
+    best: &mut Option<(usize, usize, f32)>,
+) {
+    // left areas/counts for splits after bin k
+    let mut la = [0.0f32; BINS];
+    let mut lc = [0u32; BINS];
+    let mut acc = Aabb::EMPTY;
+    let mut c = 0;
+    for k in 0..BINS {
+        acc.grow(&bb[k]);
+        c += cnt[k];
+        la[k] = acc.half_area();
+        lc[k] = c;
+    }
+    let mut acc = Aabb::EMPTY;
+    let mut c = 0;
+    for k in (1..BINS).rev() {
+        acc.grow(&bb[k]);
+        c += cnt[k];
+        let (nl, nr) = (lc[k - 1], c);
+        if nl == 0 || nr == 0 {
+            continue;
+        }
+        let cost = la[k - 1] * nl.div_ceil(4) as f32 + acc.half_area() * nr.div_ceil(4) as f32;
+        if best.is_none_or(|b| cost < b.2) {
+            *best = Some((axis, k, cost));
+        }
+    }
 }
 
 /// Moves the items with `pred` to the front; returns how many there are.
@@ -1068,8 +1079,8 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
-    /// [`best_split`] as it was: one pass over the triangles per axis, the boxes grown
-    /// one lane at a time (the reference of the fused SSE pass).
+    /// [`best_split`] as it was: one pass over the triangles per axis, the boxes binned
+    /// one lane at a time (the reference of the fused SSE pass; the sweep is shared).
     fn best_split_per_axis(
         idx: &[u32],
         boxes: &[Aabb],
@@ -1091,31 +1102,7 @@ mod tests {
                 cnt[b] += 1;
                 bb[b].grow_scalar(&boxes[i as usize]);
             }
-            let mut la = [0.0f32; BINS];
-            let mut lc = [0u32; BINS];
-            let mut acc = Aabb::EMPTY;
-            let mut c = 0;
-            for k in 0..BINS {
-                acc.grow_scalar(&bb[k]);
-                c += cnt[k];
-                la[k] = acc.half_area();
-                lc[k] = c;
-            }
-            let mut acc = Aabb::EMPTY;
-            let mut c = 0;
-            for k in (1..BINS).rev() {
-                acc.grow_scalar(&bb[k]);
-                c += cnt[k];
-                let (nl, nr) = (lc[k - 1], c);
-                if nl == 0 || nr == 0 {
-                    continue;
-                }
-                let cost =
-                    la[k - 1] * nl.div_ceil(4) as f32 + acc.half_area() * nr.div_ceil(4) as f32;
-                if best.is_none_or(|b| cost < b.2) {
-                    best = Some((axis, k, cost));
-                }
-            }
+            sweep(axis, &bb, &cnt, &mut best);
         }
         best
     }
