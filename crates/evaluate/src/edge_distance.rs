@@ -278,8 +278,8 @@ mod tests {
             let g = EdgeGraph::new(m, &MeshEdges::new(m));
             let nv = m.n_vertices();
             for trial in 0..30 {
-                let src: Vec<bool> = (0..nv).map(|_| next() % (5 + trial) == 0).collect();
-                let tgt: Vec<bool> = (0..nv).map(|_| next() % 4 == 0).collect();
+                let src: Vec<bool> = (0..nv).map(|_| next().is_multiple_of(5 + trial)).collect();
+                let tgt: Vec<bool> = (0..nv).map(|_| next().is_multiple_of(4)).collect();
                 let bits = |d: &[f64]| d.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(
                     bits(&g.distances_from(&src)),
@@ -318,7 +318,7 @@ mod tests {
                 h.push(d, round as u32);
                 all.push(d);
             }
-            if next() % 3 != 0 {
+            if !next().is_multiple_of(3) {
                 if let Some((d, _)) = h.pop() {
                     assert!(d >= last);
                     last = d;
@@ -377,8 +377,8 @@ mod tests {
         let n = m.n_vertices();
         let mut next = crate::test_util::xorshift(12345);
         for trial in 0..20 {
-            let src: Vec<bool> = (0..n).map(|_| next() % 50 == 0).collect();
-            let tgt: Vec<bool> = (0..n).map(|_| next() % (3 + trial) == 0).collect();
+            let src: Vec<bool> = (0..n).map(|_| next().is_multiple_of(50)).collect();
+            let tgt: Vec<bool> = (0..n).map(|_| next().is_multiple_of(3 + trial)).collect();
             let full = g.distances_from(&src);
             let part = g.distances_to(&src, &tgt);
             for v in (0..n).filter(|&v| tgt[v]) {
