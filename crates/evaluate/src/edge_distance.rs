@@ -136,15 +136,6 @@ trait MinQueue {
     fn pop(&mut self) -> Option<(f64, u32)>;
 }
 
-impl MinQueue for RadixHeap {
-    fn push(&mut self, d: f64, v: u32) {
-        RadixHeap::push(self, d, v);
-    }
-    fn pop(&mut self) -> Option<(f64, u32)> {
-        RadixHeap::pop(self)
-    }
-}
-
 /// A monotone priority queue of `(distance, vertex)` for Dijkstra (a radix heap: Ahuja,
 /// Mehlhorn, Orlin, Tarjan, "Faster algorithms for the shortest path problem", J. ACM
 /// 37(2), 1990, on the bits of the `f64` key). Keys are non-negative, so their bits order
@@ -181,7 +172,9 @@ impl RadixHeap {
     fn bucket(key: u64, last: u64) -> usize {
         64 - (key ^ last).leading_zeros() as usize
     }
+}
 
+impl MinQueue for RadixHeap {
     /// Pushes `d >= 0`, not below the last popped key (debug-checked).
     #[inline]
     fn push(&mut self, d: f64, v: u32) {

@@ -36,6 +36,16 @@ pub fn write_atomic_with<F>(path: &Path, fill: F) -> Result<(), MeshError>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
+    write_one(path, fill, sync)
+}
+
+/// One file: the temporary filled and `sync`ed, then renamed over `path`; the temporary
+/// removed on every failure.
+fn write_one<F, S>(path: &Path, fill: F, sync: S) -> Result<(), MeshError>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    S: Fn(&File) -> std::io::Result<()>,
+{
     let name = path.display().to_string();
     let tmp = temp_path(path);
     write_temp(&tmp, fill, sync).map_err(|e| MeshError::io(&name, e))?;
@@ -57,13 +67,7 @@ where
 /// As [`write_atomic`] (but for the fsync): [`MeshError::Io`] naming `path`; the
 /// temporary is removed on every failure and an existing `path` is left unchanged.
 pub fn write_atomic_unsynced(path: &Path, contents: &[u8]) -> Result<(), MeshError> {
-    let name = path.display().to_string();
-    let tmp = temp_path(path);
-    write_temp(&tmp, |w| w.write_all(contents), |_| Ok(())).map_err(|e| MeshError::io(&name, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        MeshError::io(&name, e)
-    })
+    write_one(path, |w| w.write_all(contents), |_| Ok(()))
 }
 
 /// Writes a set of files atomically as a set, as far as a file system allows: every
