@@ -226,7 +226,7 @@ pub struct Params {
     pub eigs: Option<usize>,
     /// sigma of the affinity weights (2.2), in (0, 1], default 0.5.
     pub affinity_sigma: f64,
-    /// SDF rays per cone, default 30.
+    /// SDF rays per cone, default 24.
     pub rays: usize,
     /// SDF cone angle, degrees, default 120.
     pub cone: f64,
@@ -298,7 +298,9 @@ impl Default for Params {
             d: None,
             eigs: None,
             affinity_sigma: 0.5,
-            rays: 30,
+            // 24, not Shapira et al.'s 30: 0.88x the SDF mode's time, every benchmark table
+            // within 0.002 (docs/results/README.md, "SDF ray count")
+            rays: 24,
             cone: 120.0,
             ray_backend: RayBackend::Bvh,
             p: 0.8,

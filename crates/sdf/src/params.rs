@@ -4,8 +4,9 @@ use crate::Error;
 
 /// Parameters of [`crate::face_sdf()`] and [`crate::vertex_sdf()`].
 ///
-/// Defaults: 30 rays and a 120 degree cone (Shapira et al. 2008; CGAL uses the same cone
-/// and 25 rays), outliers beyond 1.5 median absolute deviations (CGAL's
+/// Defaults: 24 rays and a 120 degree cone (Shapira et al. 2008 cast 30 rays, CGAL 25 in
+/// the same cone; on the 304 benchmark meshes 24 rays score within 0.002 of 30 in every
+/// mode at 0.88x the SDF mode's time, see the workspace's `docs/results/README.md`), outliers beyond 1.5 median absolute deviations (CGAL's
 /// `CGAL_NUMBER_OF_MAD`), log normalisation with `alpha = 4` (Shapira et al.).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SdfParams {
@@ -23,7 +24,7 @@ pub struct SdfParams {
 impl Default for SdfParams {
     fn default() -> Self {
         SdfParams {
-            rays: 30,
+            rays: 24,
             cone_angle_deg: 120.0,
             outlier_mads: 1.5,
             alpha: 4.0,

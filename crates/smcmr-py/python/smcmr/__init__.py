@@ -186,7 +186,7 @@ def spectra(V: Any, F: Any, k: int = 8, affinity_sigma: float = 0.5,
     return values, vectors
 
 
-def sdf(V: Any, F: Any, rays: int = 30, cone: float = 120.0, normalized: bool = True,
+def sdf(V: Any, F: Any, rays: int = 24, cone: float = 120.0, normalized: bool = True,
         cache: Optional[PathLike] = None) -> Tuple[np.ndarray, np.ndarray]:
     """Shape diameter function: ``rays`` rays per cone of ``cone`` degrees into the
     inside of the mesh, robust mean of their lengths.

@@ -63,7 +63,7 @@ def spectra(
 def sdf(
     V: _Floats,
     F: _Ints,
-    rays: int = 30,
+    rays: int = 24,
     cone: float = 120.0,
     normalized: bool = True,
     cache: Optional[_Path] = None,
