@@ -2,9 +2,13 @@
 # Growth of every stage with mesh size: subdivides a benchmark mesh (default 317, 27.7k
 # vertices) 1, 2 and 3 times by midpoint subdivision (about 110k, 440k and 1.8M vertices),
 # segments each in both modes on all cores, and prints per-stage seconds, peak memory and
-# the growth exponent of each stage between consecutive sizes (log t2/t1 / log n2/n1).
+# the growth exponent of each stage between consecutive sizes (log t2/t1 / log n2/n1) and
+# from the smallest size to the largest. Each run is repeated REPEATS times (default 3) and
+# each stage's time is its fastest repeat: one-shot times of short stages (13 ms) and runs
+# in a slow phase of this shared machine made single exponents swing by 0.2-0.5.
 #
 #   benches/scaling.sh [MESH_ID] [LEVELS]      e.g. benches/scaling.sh 317 "1 2"
+#   REPEATS=1 benches/scaling.sh               (one run per size, about a third of the time)
 #
 # Needs: a release build (cargo build --release), python3 with trimesh (pip install
 # trimesh), GNU time (/usr/bin/time), the benchmark (../shared/psb or $SMCMR_PSB).
@@ -15,6 +19,7 @@ ID="${1:-317}"
 LEVELS="${2:-1 2 3}"
 PSB="${SMCMR_PSB:-$("$ROOT/../shared/psb/unpack")}"
 OUT="${OUT:-$ROOT/target/scaling}"
+REPEATS="${REPEATS:-3}"
 mkdir -p "$OUT"
 [[ -x "$BIN" ]] || { echo "scaling.sh: build first: cargo build --release" >&2; exit 1; }
 
@@ -31,20 +36,22 @@ EOF
 done
 
 table="$OUT/stages.tsv"
-echo -e "mode\tvertices\tstage\tseconds\tpeak_MB" > "$table"
+echo -e "mode\tvertices\trepeat\tstage\tseconds\tpeak_MB" > "$table"
 for mode in spectral sdf; do
   for l in $LEVELS; do
     f="$OUT/${ID}_s$l.off"
     n=$("$BIN" info --json "$f" | python3 -c "import json,sys; print(json.load(sys.stdin)['vertices'])")
-    log="$OUT/${mode}_s$l.log"
-    # no cache: every stage computes; -v prints one line per stage
-    /usr/bin/time -f "peak_kb %M" "$BIN" -v segment "$f" --feature "$mode" -k 6 --seg-only \
-      -o "$OUT/seg_${mode}_s$l" 2> "$log" >/dev/null
-    peak=$(awk '/^peak_kb/ {printf "%.0f", $2/1024}' "$log")
-    # stage lines: "HH:MM:SS.mmm FILE: STAGE SECONDSs"
-    grep -E '^[0-9]{2}:[0-9]{2}:[0-9]{2}\.[0-9]{3} ' "$log" | awk -v m="$mode" -v n="$n" -v p="$peak" \
-      '{s=$(NF); sub("s$","",s); printf "%s\t%s\t%s\t%s\t%s\n", m, n, $(NF-1), s, p}' >> "$table"
-    echo "$mode, $n vertices: peak $peak MB" >&2
+    for r in $(seq 1 "$REPEATS"); do
+      log="$OUT/${mode}_s${l}_r$r.log"
+      # no cache: every stage computes; -v prints one line per stage
+      /usr/bin/time -f "peak_kb %M" "$BIN" -v segment "$f" --feature "$mode" -k 6 --seg-only \
+        -o "$OUT/seg_${mode}_s$l" 2> "$log" >/dev/null
+      peak=$(awk '/^peak_kb/ {printf "%.0f", $2/1024}' "$log")
+      # stage lines: "HH:MM:SS.mmm FILE: STAGE SECONDSs"
+      grep -E '^[0-9]{2}:[0-9]{2}:[0-9]{2}\.[0-9]{3} ' "$log" | awk -v m="$mode" -v n="$n" -v r="$r" -v p="$peak" \
+        '{s=$(NF); sub("s$","",s); printf "%s\t%s\t%s\t%s\t%s\t%s\n", m, n, r, $(NF-1), s, p}' >> "$table"
+      echo "$mode, $n vertices, repeat $r: peak $peak MB" >&2
+    done
   done
 done
 
@@ -52,16 +59,20 @@ python3 - "$table" <<'EOF'
 import sys, math, collections
 rows = [l.rstrip("\n").split("\t") for l in open(sys.argv[1])][1:]
 t = collections.defaultdict(dict)
-peak = {}
-for mode, n, stage, s, p in rows:
-    t[(mode, stage)][int(n)] = float(s)
-    peak[(mode, int(n))] = p
+peak = collections.defaultdict(int)
+for mode, n, rep, stage, s, p in rows:
+    # the fastest repeat of each stage; the largest peak
+    cur = t[(mode, stage)].get(int(n))
+    t[(mode, stage)][int(n)] = float(s) if cur is None else min(cur, float(s))
+    peak[(mode, int(n))] = max(peak[(mode, int(n))], int(p))
 for (mode, stage), by_n in sorted(t.items()):
     ns = sorted(by_n)
-    cells = [f"{n}: {by_n[n]:.2f}s" for n in ns]
-    exps = [f"{math.log(by_n[b] / by_n[a]) / math.log(b / a):.2f}"
-            for a, b in zip(ns, ns[1:]) if by_n[a] > 0 and by_n[b] > 0]
-    print(f"{mode:8} {stage:10} " + "  ".join(cells) + ("  exponents " + " ".join(exps) if exps else ""))
+    cells = [f"{n}: {by_n[n]:.3f}s" for n in ns]
+    exp = lambda a, b: f"{math.log(by_n[b] / by_n[a]) / math.log(b / a):.2f}"
+    exps = [exp(a, b) for a, b in zip(ns, ns[1:]) if by_n[a] > 0 and by_n[b] > 0]
+    whole = (f", {ns[0]} to {ns[-1]}: {exp(ns[0], ns[-1])}"
+             if len(ns) > 2 and by_n[ns[0]] > 0 and by_n[ns[-1]] > 0 else "")
+    print(f"{mode:8} {stage:10} " + "  ".join(cells) + ("  exponents " + " ".join(exps) + whole if exps else ""))
 for (mode, n), p in sorted(peak.items()):
     print(f"{mode:8} peak memory at {n} vertices: {p} MB")
 EOF
