@@ -298,10 +298,9 @@ impl Default for Params {
             d: None,
             eigs: None,
             affinity_sigma: 0.5,
-            // 24, not Shapira et al.'s 30: 0.88x the SDF mode's time, every benchmark table
-            // within 0.002 (docs/results/README.md, "SDF ray count")
-            rays: 24,
-            cone: 120.0,
+            // the sdf crate's defaults (24 rays, a 120 degree cone; why: `sdf::SdfParams`)
+            rays: sdf::SdfParams::default().rays,
+            cone: sdf::SdfParams::default().cone_angle_deg,
             ray_backend: RayBackend::Bvh,
             p: 0.8,
             alpha: None,

@@ -6,7 +6,8 @@ use crate::Error;
 ///
 /// Defaults: 24 rays and a 120 degree cone (Shapira et al. 2008 cast 30 rays, CGAL 25 in
 /// the same cone; on the 304 benchmark meshes 24 rays score within 0.002 of 30 in every
-/// mode at 0.88x the SDF mode's time, see the workspace's `docs/results/README.md`), outliers beyond 1.5 median absolute deviations (CGAL's
+/// mode at 0.88x the SDF mode's time, see the workspace's `docs/results/README.md`,
+/// "SDF ray count"), outliers beyond 1.5 median absolute deviations (CGAL's
 /// `CGAL_NUMBER_OF_MAD`), log normalisation with `alpha = 4` (Shapira et al.).
 #[derive(Clone, Debug, PartialEq)]
 pub struct SdfParams {

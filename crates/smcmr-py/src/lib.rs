@@ -493,7 +493,7 @@ fn py_spectra<'py>(
 
 /// Shape diameter function: (per_vertex, per_face, warnings).
 #[pyfunction]
-#[pyo3(signature = (v, f, rays=24, cone=120.0, normalized=true, cache=None))]
+#[pyo3(signature = (v, f, rays=Params::default().rays as i64, cone=Params::default().cone, normalized=true, cache=None))]
 #[pyo3(name = "sdf")]
 fn py_sdf<'py>(
     py: Python<'py>,

@@ -176,3 +176,17 @@ def test_the_gil_is_released_during_segment(bench):
     lo, hi = a + (b - a) / 4, b - (b - a) / 4
     inside = sum(lo <= s <= hi for s in stamps)
     assert inside > 100, (inside, b - a)
+
+
+def test_stage_function_defaults_are_the_pipeline_defaults():
+    # the wrappers spell their defaults as Python literals (for help() and the stubs);
+    # they must be the values segment() uses when nothing is given
+    import inspect
+    V, F = uv_sphere()
+    used = smcmr.segment(V, F, k=2).params
+    default = lambda fn, name: inspect.signature(fn).parameters[name].default
+    assert default(smcmr.sdf, "rays") == used["rays"]
+    assert default(smcmr.sdf, "cone") == used["cone"]
+    assert default(smcmr.spectra, "affinity_sigma") == used["affinity_sigma"]
+    assert default(smcmr.cluster, "restarts") == used["restarts"]
+    assert default(smcmr.cluster, "seed") == used["seed"]
