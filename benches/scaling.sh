@@ -3,9 +3,10 @@
 # vertices) 1, 2 and 3 times by midpoint subdivision (about 110k, 440k and 1.8M vertices),
 # segments each in both modes on all cores, and prints per-stage seconds, peak memory and
 # the growth exponent of each stage between consecutive sizes (log t2/t1 / log n2/n1) and
-# from the smallest size to the largest. Each run is repeated REPEATS times (default 3) and
-# each stage's time is its fastest repeat: one-shot times of short stages (13 ms) and runs
-# in a slow phase of this shared machine made single exponents swing by 0.2-0.5.
+# from the smallest size to the largest. Each run is repeated REPEATS times (default 3), in
+# rounds over all sizes, and each stage's time is its fastest repeat: one-shot times of
+# short stages (13 ms) and runs in a slow phase of this shared machine made single
+# exponents swing by 0.2-0.5.
 #
 #   benches/scaling.sh [MESH_ID] [LEVELS]      e.g. benches/scaling.sh 317 "1 2"
 #   REPEATS=1 benches/scaling.sh               (one run per size, about a third of the time)
@@ -37,11 +38,13 @@ done
 
 table="$OUT/stages.tsv"
 echo -e "mode\tvertices\trepeat\tstage\tseconds\tpeak_MB" > "$table"
-for mode in spectral sdf; do
-  for l in $LEVELS; do
-    f="$OUT/${ID}_s$l.off"
-    n=$("$BIN" info --json "$f" | python3 -c "import json,sys; print(json.load(sys.stdin)['vertices'])")
-    for r in $(seq 1 "$REPEATS"); do
+# the repeats are the outer loop: every size is run once per round, so a slow phase of the
+# machine (minutes long) slows all sizes of a round instead of every repeat of one size
+for r in $(seq 1 "$REPEATS"); do
+  for mode in spectral sdf; do
+    for l in $LEVELS; do
+      f="$OUT/${ID}_s$l.off"
+      n=$("$BIN" info --json "$f" | python3 -c "import json,sys; print(json.load(sys.stdin)['vertices'])")
       log="$OUT/${mode}_s${l}_r$r.log"
       # no cache: every stage computes; -v prints one line per stage
       /usr/bin/time -f "peak_kb %M" "$BIN" -v segment "$f" --feature "$mode" -k 6 --seg-only \
