@@ -531,7 +531,10 @@ pub fn command() -> clap::Command {
             if let Some(d) = Params::default_text(&id) {
                 c = c.mut_arg(&id, |a| {
                     let help = a.get_help().map(|h| h.to_string()).unwrap_or_default();
+                    // `--alpha -1` is a value (refused by `Params::validate` with the
+                    // parameter's range), not an unknown flag `-1`
                     a.help(format!("{help} [default: {d}]"))
+                        .allow_negative_numbers(true)
                 });
             }
         }
@@ -570,6 +573,23 @@ mod tests {
             assert_eq!(p, Params::default(), "{sub}");
             assert!(set.is_empty());
         }
+    }
+
+    #[test]
+    fn a_negative_parameter_value_is_a_value_and_validation_names_its_range() {
+        let Cmd::Segment(a) = parse(&["segment", "--alpha", "-1", "--tol", "-0.5"]).cmd else {
+            unreachable!()
+        };
+        let (p, set) = a.params.apply();
+        assert_eq!((p.alpha, p.tol), (Some(-1.0), -0.5));
+        assert_eq!(set, vec!["tol", "alpha"]);
+        let e = p.validate().unwrap_err().to_string();
+        assert!(e.contains("--alpha must be >= 0, got -1"), "{e}");
+        // an integer flag still refuses a negative number, as a bad value
+        let e = command()
+            .try_get_matches_from(["smcmr", "segment", "--rays", "-3"])
+            .unwrap_err();
+        assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation);
     }
 
     #[test]
