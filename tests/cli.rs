@@ -1276,3 +1276,38 @@ fn k_auto_and_k_range_agree_with_fixed_k_and_share_step_1() {
         "cannot be used with",
     );
 }
+
+#[test]
+fn two_meshes_of_one_name_are_refused_before_anything_is_written() {
+    let d = tmp("same-stem");
+    for sub in ["a", "b"] {
+        std::fs::create_dir_all(d.join(sub)).unwrap();
+        snowman_file(&d.join(sub));
+    }
+    let (a, b) = (d.join("a/snow.off"), d.join("b/snow.off"));
+    let out = d.join("out");
+    let (a, b, o) = (
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    fails_with(&run(&["segment", a, b, "-o", o]), "would both write");
+    fails_with(&run(&["segment", a, a, "-o", o]), "would both write");
+    assert!(!out.exists(), "nothing may be written");
+    // one name in distinct folders is fine
+    assert!(run(&["segment", a, "-o", o, "--seg-only"]).status.success());
+    // a manifest: the same rule, named in the manifest's error
+    let m = write(
+        &d,
+        "m.toml",
+        b"name = \"m\"\nk = 3\n[meshes]\npaths = [\"a/snow.off\", \"b/snow.off\"]\n[output]\ndir = \"res\"\n",
+    );
+    fails_with(&run(&["run", &m]), "have the same name 'snow'");
+    let m = write(
+        &d,
+        "m2.toml",
+        b"name = \"m\"\nk = 3\n[meshes]\npaths = [\"a/*.off\", \"a/snow.off\"]\n[output]\ndir = \"res\"\n",
+    );
+    fails_with(&run(&["run", &m]), "is listed twice");
+    assert!(!d.join("res").exists());
+}

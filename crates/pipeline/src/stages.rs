@@ -101,8 +101,17 @@ const DIGEST_PIECE: usize = 64 << 10;
 /// The reader's one-line error, naming the file as given.
 pub fn load_mesh(path: &Path) -> Result<MeshInput> {
     let mesh = mesh_io::read(path)?;
-    let name = path.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh");
-    Ok(MeshInput::new(name, &path.display().to_string(), mesh))
+    Ok(MeshInput::new(
+        output_name(path),
+        &path.display().to_string(),
+        mesh,
+    ))
+}
+
+/// The name a mesh file's outputs are written under (`NAME.seg`, `NAME.ply`, ...): its
+/// file stem (`a/1.off` -> `1`), or `mesh` when it has none that is UTF-8.
+pub fn output_name(path: &Path) -> &str {
+    path.file_stem().and_then(|s| s.to_str()).unwrap_or("mesh")
 }
 
 /// The embedded default mesh (a snowman of three balls) and its own K (3).

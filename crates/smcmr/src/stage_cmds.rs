@@ -237,6 +237,20 @@ pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
         a.meshes.iter().map(Some).collect()
     };
     let total = inputs.len();
+    // outputs are named by the file stem: two meshes of one stem would overwrite each
+    // other's files, refused before anything runs
+    let mut by_name: std::collections::HashMap<&str, &PathBuf> = Default::default();
+    for m in &a.meshes {
+        if let Some(first) = by_name.insert(stages::output_name(m), m) {
+            return Err(Error::Param(format!(
+                "{} and {} would both write {}/{}.* (outputs are named by the file stem): give them distinct names or separate --out folders",
+                first.display(),
+                m.display(),
+                a.out.display(),
+                stages::output_name(m)
+            )));
+        }
+    }
     // temporaries an earlier run left when it was killed mid-write (once per folder here;
     // `run` and `psb` do the same for theirs)
     mesh_io::remove_stale_temporaries(&a.out);

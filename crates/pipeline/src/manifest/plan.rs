@@ -201,11 +201,7 @@ pub fn plan(mut manifest: Manifest, base: &Path) -> Result<Plan> {
         }
         found.sort();
         for p in found {
-            let name = p
-                .file_stem()
-                .and_then(|s| s.to_str())
-                .unwrap_or("mesh")
-                .to_string();
+            let name = stages::output_name(&p).to_string();
             meshes.push(MeshItem {
                 name,
                 path: p,
@@ -219,6 +215,24 @@ pub fn plan(mut manifest: Manifest, base: &Path) -> Result<Plan> {
         return Err(Error::Manifest(
             "the manifest names no meshes (meshes.paths or meshes.psb)".into(),
         ));
+    }
+    // each mesh's outputs, table rows and finished-row records are named by it: two of one
+    // name would overwrite each other (and, run side by side, interleave)
+    let mut by_name: std::collections::HashMap<&str, &Path> = Default::default();
+    for m in &meshes {
+        if let Some(first) = by_name.insert(&m.name, &m.path) {
+            let what = if first == m.path {
+                format!("{} is listed twice", m.path.display())
+            } else {
+                format!(
+                    "{} and {} have the same name '{}' (outputs and table rows are named by the file stem)",
+                    first.display(),
+                    m.path.display(),
+                    m.name
+                )
+            };
+            return Err(Error::Manifest(format!("meshes: {what}")));
+        }
     }
     if let KSource::Named(s) = &manifest.k {
         match s.as_str() {
