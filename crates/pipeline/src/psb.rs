@@ -17,6 +17,14 @@ pub struct Entry {
     pub k_mode: usize,
 }
 
+/// A benchmark subset `R/M` (the ids with `id % M == R`): `Some((R, M))` when `s` is two
+/// whole numbers with `0 <= R < M`, else `None`.
+pub fn parse_subset(s: &str) -> Option<(u32, u32)> {
+    let (r, m) = s.split_once('/')?;
+    let (r, m) = (r.trim().parse::<u32>().ok()?, m.trim().parse::<u32>().ok()?);
+    (r < m).then_some((r, m))
+}
+
 /// Reads `DIR/meshes.tsv`.
 ///
 /// # Errors

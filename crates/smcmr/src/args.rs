@@ -248,6 +248,13 @@ pub fn k_range_arg(s: &str) -> Result<KRange, String> {
     Ok(KRange((a..=b).collect()))
 }
 
+/// Checks `--subset R/M` (`0 <= R < M`), kept as given (the manifest's `meshes.subset`).
+fn subset_arg(s: &str) -> Result<String, String> {
+    pipeline::psb::parse_subset(s)
+        .map(|_| s.to_string())
+        .ok_or_else(|| format!("expected R/M with whole numbers 0 <= R < M (e.g. 1/4), got '{s}'"))
+}
+
 /// Parses `-k`: a number of parts or `auto`.
 fn k_arg(s: &str) -> Result<KChoice, String> {
     s.parse()
@@ -301,7 +308,7 @@ pub struct PsbArgs {
     #[arg(long, value_delimiter = ',')]
     pub ids: Vec<u32>,
     /// Only ids with id % M == R, given as R/M (e.g. 1/4).
-    #[arg(long)]
+    #[arg(long, value_parser = subset_arg)]
     pub subset: Option<String>,
     /// Output directory (tables, per-mesh outputs).
     #[arg(short, long, default_value = "results/psb")]
@@ -590,6 +597,21 @@ mod tests {
             .try_get_matches_from(["smcmr", "segment", "--rays", "-3"])
             .unwrap_err();
         assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation);
+    }
+
+    #[test]
+    fn psb_subset_is_checked_when_parsed() {
+        let Cmd::Psb(a) = parse(&["psb", "--subset", "1/4"]).cmd else {
+            unreachable!()
+        };
+        assert_eq!(a.subset.as_deref(), Some("1/4"));
+        for bad in ["4/4", "1/0", "x/4", "1"] {
+            let e = command()
+                .try_get_matches_from(["smcmr", "psb", "--subset", bad])
+                .unwrap_err();
+            assert_eq!(e.kind(), clap::error::ErrorKind::ValueValidation, "{bad}");
+            assert!(e.to_string().contains("0 <= R < M"), "{bad}: {e}");
+        }
     }
 
     #[test]

@@ -150,16 +150,11 @@ pub fn plan(mut manifest: Manifest, base: &Path) -> Result<Plan> {
         let dir = psb::locate(Some(spec), base)?;
         let index = psb::read_index(&dir)?;
         let subset = match &manifest.meshes.subset {
-            Some(s) => Some(
-                s.split_once('/')
-                    .and_then(|(r, m)| Some((r.parse::<u32>().ok()?, m.parse::<u32>().ok()?)))
-                    .filter(|(r, m)| *m > 0 && r < m)
-                    .ok_or_else(|| {
-                        Error::Manifest(format!(
-                            "meshes.subset must be \"R/M\" with 0 <= R < M, got '{s}'"
-                        ))
-                    })?,
-            ),
+            Some(s) => Some(psb::parse_subset(s).ok_or_else(|| {
+                Error::Manifest(format!(
+                    "meshes.subset must be \"R/M\" with 0 <= R < M, got '{s}'"
+                ))
+            })?),
             None => None,
         };
         for id in &manifest.meshes.ids {
