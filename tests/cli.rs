@@ -1291,8 +1291,8 @@ fn two_meshes_of_one_name_are_refused_before_anything_is_written() {
         b.to_str().unwrap(),
         out.to_str().unwrap(),
     );
-    fails_with(&run(&["segment", a, b, "-o", o]), "would both write");
-    fails_with(&run(&["segment", a, a, "-o", o]), "would both write");
+    fails_with(&run(&["segment", a, b, "-o", o]), "snow.off would write");
+    fails_with(&run(&["segment", a, a, "-o", o]), "is given twice");
     assert!(!out.exists(), "nothing may be written");
     // one name in distinct folders is fine
     assert!(run(&["segment", a, "-o", o, "--seg-only"]).status.success());

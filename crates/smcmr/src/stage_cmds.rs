@@ -242,10 +242,13 @@ pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
     let mut by_name: std::collections::HashMap<&str, &PathBuf> = Default::default();
     for m in &a.meshes {
         if let Some(first) = by_name.insert(stages::output_name(m), m) {
+            let both = if first == m {
+                format!("{} is given twice: both runs", m.display())
+            } else {
+                format!("{} and {}", first.display(), m.display())
+            };
             return Err(Error::Param(format!(
-                "{} and {} would both write {}/{}.* (outputs are named by the file stem): give them distinct names or separate --out folders",
-                first.display(),
-                m.display(),
+                "{both} would write {}/{}.* (outputs are named by the file stem): give them distinct names or separate --out folders",
                 a.out.display(),
                 stages::output_name(m)
             )));
