@@ -36,6 +36,12 @@ trimesh.Trimesh(v, f, process=False).export(sys.argv[2])
 EOF
 done
 
+# vertex counts, read once per size (a 1.8M-vertex OFF takes seconds to parse)
+declare -A NV
+for l in $LEVELS; do
+  NV[$l]=$("$BIN" info --json "$OUT/${ID}_s$l.off" | python3 -c "import json,sys; print(json.load(sys.stdin)['vertices'])")
+done
+
 table="$OUT/stages.tsv"
 echo -e "mode\tvertices\trepeat\tstage\tseconds\tpeak_MB" > "$table"
 # the repeats are the outer loop: every size is run once per round, so a slow phase of the
@@ -44,7 +50,7 @@ for r in $(seq 1 "$REPEATS"); do
   for mode in spectral sdf; do
     for l in $LEVELS; do
       f="$OUT/${ID}_s$l.off"
-      n=$("$BIN" info --json "$f" | python3 -c "import json,sys; print(json.load(sys.stdin)['vertices'])")
+      n=${NV[$l]}
       log="$OUT/${mode}_s${l}_r$r.log"
       # no cache: every stage computes; -v prints one line per stage
       /usr/bin/time -f "peak_kb %M" "$BIN" -v segment "$f" --feature "$mode" -k 6 --seg-only \

@@ -289,6 +289,7 @@ pub struct Params {
 
 impl Default for Params {
     fn default() -> Self {
+        let sdf = sdf::SdfParams::default();
         Params {
             feature: Feature::SpectralSdf,
             k: None,
@@ -299,8 +300,8 @@ impl Default for Params {
             eigs: None,
             affinity_sigma: 0.5,
             // the sdf crate's defaults (24 rays, a 120 degree cone; why: `sdf::SdfParams`)
-            rays: sdf::SdfParams::default().rays,
-            cone: sdf::SdfParams::default().cone_angle_deg,
+            rays: sdf.rays,
+            cone: sdf.cone_angle_deg,
             ray_backend: RayBackend::Bvh,
             p: 0.8,
             alpha: None,

@@ -108,6 +108,18 @@ pub fn load_mesh(path: &Path) -> Result<MeshInput> {
     ))
 }
 
+/// The first two meshes of `items` (`(output name, path)` pairs, in order) that share an
+/// output name: `(name, first path, second path)`, the paths equal when one file is
+/// listed twice. Their outputs would overwrite each other.
+pub fn name_clash<'a>(
+    items: impl IntoIterator<Item = (&'a str, &'a Path)>,
+) -> Option<(&'a str, &'a Path, &'a Path)> {
+    let mut by_name = std::collections::HashMap::new();
+    items
+        .into_iter()
+        .find_map(|(name, path)| by_name.insert(name, path).map(|first| (name, first, path)))
+}
+
 /// The name a mesh file's outputs are written under (`NAME.seg`, `NAME.ply`, ...): its
 /// file stem (`a/1.off` -> `1`), or `mesh` when it has none that is UTF-8.
 pub fn output_name(path: &Path) -> &str {

@@ -239,20 +239,21 @@ pub fn segment(a: SegmentArgs, log: &Log) -> Result<()> {
     let total = inputs.len();
     // outputs are named by the file stem: two meshes of one stem would overwrite each
     // other's files, refused before anything runs
-    let mut by_name: std::collections::HashMap<&str, &PathBuf> = Default::default();
-    for m in &a.meshes {
-        if let Some(first) = by_name.insert(stages::output_name(m), m) {
-            let both = if first == m {
-                format!("{} is given twice: both runs", m.display())
-            } else {
-                format!("{} and {}", first.display(), m.display())
-            };
-            return Err(Error::Param(format!(
-                "{both} would write {}/{}.* (outputs are named by the file stem): give them distinct names or separate --out folders",
-                a.out.display(),
-                stages::output_name(m)
-            )));
-        }
+    if let Some((name, first, second)) = stages::name_clash(
+        a.meshes
+            .iter()
+            .map(|m| (stages::output_name(m), m.as_path())),
+    ) {
+        let both = if first == second {
+            format!("{} is given twice: both runs", second.display())
+        } else {
+            format!("{} and {}", first.display(), second.display())
+        };
+        return Err(Error::Param(format!(
+            "{both} would write {}/{}.* (outputs are named by the file stem): give them distinct names or separate --out folders",
+            a.out.display(),
+            name
+        )));
     }
     // temporaries an earlier run left when it was killed mid-write (once per folder here;
     // `run` and `psb` do the same for theirs)

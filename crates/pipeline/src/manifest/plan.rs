@@ -213,21 +213,20 @@ pub fn plan(mut manifest: Manifest, base: &Path) -> Result<Plan> {
     }
     // each mesh's outputs, table rows and finished-row records are named by it: two of one
     // name would overwrite each other (and, run side by side, interleave)
-    let mut by_name: std::collections::HashMap<&str, &Path> = Default::default();
-    for m in &meshes {
-        if let Some(first) = by_name.insert(&m.name, &m.path) {
-            let what = if first == m.path {
-                format!("{} is listed twice", m.path.display())
-            } else {
-                format!(
-                    "{} and {} have the same name '{}' (outputs and table rows are named by the file stem)",
-                    first.display(),
-                    m.path.display(),
-                    m.name
-                )
-            };
-            return Err(Error::Manifest(format!("meshes: {what}")));
-        }
+    if let Some((name, first, second)) =
+        stages::name_clash(meshes.iter().map(|m| (m.name.as_str(), m.path.as_path())))
+    {
+        let what = if first == second {
+            format!("{} is listed twice", second.display())
+        } else {
+            format!(
+                "{} and {} have the same name '{}' (outputs and table rows are named by the file stem)",
+                first.display(),
+                second.display(),
+                name
+            )
+        };
+        return Err(Error::Manifest(format!("meshes: {what}")));
     }
     if let KSource::Named(s) = &manifest.k {
         match s.as_str() {
