@@ -210,7 +210,10 @@ impl Stage {
             // unchanged: 1.77M vertices, 3,093 of 3.55M faces relabelled)
             // 7: the logged J's penalty as (g + eps^2) b from the b the coefficients use
             // (J within an ulp per term; u and every label unchanged)
-            Stage::Solve => 7,
+            // 8: a single channel's CG (the SDF channel) in single precision, eight rows
+            // per vector, inner products in f64 over fixed chunks (rounding-level
+            // differences on every mesh with an SDF channel; see docs/results/README.md)
+            Stage::Solve => 8,
             // 2: from 200k vertices k-means restarts on a subsample, then one full Lloyd
             // (a different local optimum there; smaller meshes unchanged)
             Stage::Cluster => 2,

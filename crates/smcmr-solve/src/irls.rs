@@ -4,6 +4,7 @@
 use crate::block_cg::{pcg_block, Coefs};
 use crate::block_cg_f32::{pcg_block8, pcg_block_f32, LANES, LANES_LARGE};
 use crate::cg::pcg;
+use crate::cg_f32::SingleF32;
 use crate::diffusivity::{lagged_b_into, lagged_coefficient, Scratch};
 use crate::energy::{energy_and_b_of, energy_of};
 use crate::gradient::residual_from_b;
@@ -31,6 +32,40 @@ pub(crate) fn run(
     outer: usize,
     cg_max: usize,
 ) -> Result<(Vec<f64>, ChannelLog), Error> {
+    run_with(m, params, outer, |a, u| {
+        pcg(m, a, m.f, u, cg_max, params.cg_tol)
+    })
+}
+
+/// [`run`] with the CG in single precision ([`crate::cg_f32`]): the coefficients, data and
+/// iterate rounded to `f32` for each inner solve, the result that of [`run`] to the
+/// early-stopped CG's rounding sensitivity (tested). What [`crate::solve()`] runs for a
+/// single channel (the SDF channel); from [`crate::block_cg::PAR_FROM_VERTICES`] vertices
+/// each CG pass runs on every core.
+///
+/// # Errors
+/// As [`run`].
+pub(crate) fn run_single(
+    m: &Model<'_>,
+    params: &SolveParams,
+    outer: usize,
+    cg_max: usize,
+) -> Result<(Vec<f64>, ChannelLog), Error> {
+    let mut cg = SingleF32::new(m.graph, m.f);
+    run_with(m, params, outer, |a, u| {
+        cg.load(a);
+        cg.solve(u, cg_max, params.cg_tol)
+    })
+}
+
+/// The outer loop of [`run`], each inner solve `cg(a, u)` (coefficients, warm start and
+/// result; returns the steps and relative residual).
+fn run_with(
+    m: &Model<'_>,
+    params: &SolveParams,
+    outer: usize,
+    mut cg: impl FnMut(&[f64], &mut [f64]) -> (usize, f64),
+) -> Result<(Vec<f64>, ChannelLog), Error> {
     let mut s = Scratch::new(m);
     let mut u = m.f.to_vec();
     let mut prev = u.clone();
@@ -39,7 +74,7 @@ pub(crate) fn run(
         // s.b holds b at u: from the energy of u^0 = f, then from `record`'s
         s.coefficients_from_b(m);
         prev.copy_from_slice(&u);
-        let (steps, cg_rel) = pcg(m, &s.a, m.f, &mut u, cg_max, params.cg_tol);
+        let (steps, cg_rel) = cg(&s.a, &mut u);
         let rc = record(
             m,
             &u,
@@ -122,8 +157,8 @@ pub(crate) enum Precision {
 /// `Double` (1.77M vertices, 4 channels: 340 -> 170 MB). The CG then solves the system
 /// with rounded coefficients (relative change <= 6e-8 per entry, still symmetric and
 /// diagonally dominant); the result is that of `par = false` to within the CG's rounding
-/// sensitivity (tested), not bit for bit. A single channel keeps [`run`] (whose CG is
-/// chunk-parallel from the same size).
+/// sensitivity (tested), not bit for bit. A single channel runs [`run`] with `Double`
+/// and [`run_single`] with `Single` (both chunk-parallel from the same size).
 ///
 /// # Errors
 /// As [`run`], for the first channel whose iterate becomes non-finite.
@@ -142,7 +177,10 @@ pub(crate) fn run_batch(
         return Ok(Vec::new());
     };
     if ms.len() == 1 {
-        return Ok(vec![run(m0, params, outer, cg_max)?]);
+        return Ok(vec![match precision {
+            Precision::Double => run(m0, params, outer, cg_max)?,
+            Precision::Single => run_single(m0, params, outer, cg_max)?,
+        }]);
     }
     let lanes = if par { LANES_LARGE } else { LANES };
     assert!(
@@ -590,7 +628,7 @@ mod tests {
     }
 
     /// The single-precision paths (`Precision::Single`: the benchmark's eight f32 lanes,
-    /// one large mesh's four) give the double-precision batch's result to within the early-stopped CG's rounding sensitivity
+    /// one large mesh's four, a single channel's [`run_single`]) give the double-precision batch's result to within the early-stopped CG's rounding sensitivity
     /// (measured: `u` to 6.1e-4 of its range, `J` to 1.2e-5, most channels 3e-7; a wrong
     /// lane, slot or coefficient would be O(1)), with the same iteration counts, `J`
     /// decreasing at every outer iteration (the majorise-minimise property survives the
@@ -604,7 +642,14 @@ mod tests {
         // (channels, par): eight lanes with padding and full; one large mesh's four lanes
         // (its packing, kernels and unpacking; the row chunks are tested in
         // block_cg_f32) with padding and full
-        for (d, par) in [(5usize, false), (8, false), (3, true), (4, true)] {
+        // and one channel: `run_single`'s SELL-8 CG against `run`'s f64 one
+        for (d, par) in [
+            (5usize, false),
+            (8, false),
+            (3, true),
+            (4, true),
+            (1, false),
+        ] {
             let f = two_sided_channels(&mesh, d, (0.15, -0.4), &mut rng);
             let params = SolveParams::default();
             let w = crate::weights::edge_weights_unchecked(&g, &f, params.sigma);

@@ -69,6 +69,30 @@ impl Coupling {
     }
 }
 
+/// The arithmetic of the separate mode's IRLS conjugate gradients.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CgPrecision {
+    /// Vectors, coefficients and preconditioner in `f32`, inner products in `f64`
+    /// (default): the early-stopped CG's iterates to its rounding sensitivity, at about
+    /// half the bytes per step. Its recurrence residual cannot fall much below 1e-6, so a
+    /// `cg_tol` under that runs to `cg_max`.
+    #[default]
+    Single,
+    /// Every CG quantity in `f64` (below 200k vertices; from there the multi-channel
+    /// coefficient block is stored in `f32`, see `irls::run_batch`): for runs to
+    /// convergence (`cg_tol` of 1e-10 and below, many outer iterations).
+    Double,
+}
+
+impl CgPrecision {
+    /// Whether this is the default, [`CgPrecision::Single`] (left out of the serialised
+    /// parameters).
+    pub fn is_single(&self) -> bool {
+        *self == CgPrecision::Single
+    }
+}
+
 /// Parameters of eq. (4.1),
 /// `J(u) = 1/2 |u - f|^2 + (alpha/p) sum_l (|grad_w u_l|^2 + eps^2)^(p/2) +
 /// (beta/2) sum_l c_l |grad_w u_l|^2`, and of the iteration that minimises it.
@@ -111,6 +135,10 @@ pub struct SolveParams {
     /// separate (see [`Coupling::is_separate`]).
     #[serde(default, skip_serializing_if = "Coupling::is_separate")]
     pub coupling: Coupling,
+    /// Arithmetic of the separate mode's IRLS CG. Default [`CgPrecision::Single`]; not
+    /// serialised when single.
+    #[serde(default, skip_serializing_if = "CgPrecision::is_single")]
+    pub precision: CgPrecision,
 }
 
 impl Default for SolveParams {
@@ -128,6 +156,7 @@ impl Default for SolveParams {
             lambda_decay: 0.9,
             cg_tol: 1e-10,
             coupling: Coupling::Separate,
+            precision: CgPrecision::Single,
         }
     }
 }

@@ -203,8 +203,8 @@ fn solve_valid(
 }
 
 /// The separate mode's IRLS: flat channels are returned as they are, the others go in
-/// groups through [`irls::run_batch`], the CG in single precision
-/// ([`crate::block_cg_f32`]). Below [`PAR_FROM_VERTICES`] vertices, groups of [`LANES`]
+/// groups through [`irls::run_batch`], the CG in `params.precision` (default single:
+/// [`crate::block_cg_f32`], a group of one channel [`crate::cg_f32`]). Below [`PAR_FROM_VERTICES`] vertices, groups of [`LANES`]
 /// (8) channels, one AVX2 vector per vertex serving all eight spectral channels, the
 /// groups in parallel; from there, groups of [`LANES_LARGE`] (4), one after the other,
 /// each CG pass on every core.
@@ -222,6 +222,10 @@ fn solve_irls_batched(
         .map(|fc| Model::new_unchecked(graph, &w, fc, beta_factor, params))
         .collect();
     let work: Vec<usize> = (0..ms.len()).filter(|&c| !ms[c].flat).collect();
+    let precision = match params.precision {
+        crate::CgPrecision::Single => Precision::Single,
+        crate::CgPrecision::Double => Precision::Double,
+    };
     let par = graph.n_vertices() >= PAR_FROM_VERTICES;
     let group = if par { LANES_LARGE } else { LANES };
     let groups: Vec<Vec<Model<'_>>> = work
@@ -237,12 +241,12 @@ fn solve_irls_batched(
     let solved: Vec<Vec<(Vec<f64>, ChannelLog)>> = if par {
         groups
             .iter()
-            .map(|g| irls::run_batch(g, params, outer, cg_max, true, Precision::Single))
+            .map(|g| irls::run_batch(g, params, outer, cg_max, true, precision))
             .collect::<Result<_, Error>>()?
     } else {
         groups
             .par_iter()
-            .map(|g| irls::run_batch(g, params, outer, cg_max, false, Precision::Single))
+            .map(|g| irls::run_batch(g, params, outer, cg_max, false, precision))
             .collect::<Result<_, Error>>()?
     };
     let mut solved = solved.into_iter().flatten();

@@ -146,10 +146,12 @@ fn one_channel_joint_equals_separate() {
         .collect();
     for scheme in [Scheme::default(), Scheme::Exact, Scheme::Pfb] {
         for beta in [0.0, 0.5] {
+            // the joint mode's CG is f64; so is the separate one's here, to compare bits
             let sep = SolveParams {
                 max_iter: 30,
                 beta,
                 scheme,
+                precision: CgPrecision::Double,
                 ..SolveParams::default()
             };
             let jnt = SolveParams {

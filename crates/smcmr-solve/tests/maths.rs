@@ -97,9 +97,11 @@ fn irls_run_long_converges_to_the_exact_fixed_point() {
         max_iter: 2000,
         ..params(p, 5.0, 0.5, Scheme::Exact)
     };
+    // to convergence: the f64 CG (the f32 one stops at its rounding floor, about 1e-6)
     let irls = SolveParams {
         tol: 1e-13,
         cg_tol: 1e-13,
+        precision: CgPrecision::Double,
         ..params(
             p,
             5.0,
@@ -147,6 +149,7 @@ fn p2_equals_direct_solve_with_derived_constants() {
     );
     let irls = SolveParams {
         cg_tol: 1e-14,
+        precision: CgPrecision::Double,
         ..params(
             2.0,
             alpha,
