@@ -272,15 +272,21 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::SolveParams;
     use rand::{Rng, SeedableRng};
 
-    /// A level-4 icosphere's graph with random `f` in [-1, 1), weights in [0.1, 1) and
-    /// lagged coefficients in [0, a_max), from `seed`.
-    fn fixture(seed: u64, a_max: f64) -> (mesh_io::VertexGraph, Vec<f64>, Vec<f64>, Vec<f64>) {
-        let mesh = curvature::shapes::icosphere(1.0, 4).unwrap();
+    /// A level-`level` icosphere's graph (2562 vertices at level 4, 40,962 at 6: not
+    /// multiples of 8) with random `f` in [-1, 1), weights in [0.1, 1) and symmetric
+    /// lagged coefficients (`a_lj = a_jl`, as the IRLS's are) in [0, a_max), from `seed`.
+    /// Also the fixture of `cg_f32`'s tests.
+    pub(crate) fn random_system(
+        seed: u64,
+        level: u32,
+        a_max: f64,
+    ) -> (mesh_io::VertexGraph, Vec<f64>, Vec<f64>, Vec<f64>) {
+        let mesh = curvature::shapes::icosphere(1.0, level).unwrap();
         let g = mesh_io::VertexGraph::new(&mesh);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let n = mesh.n_vertices();
@@ -288,15 +294,17 @@ mod tests {
         let w: Vec<f64> = (0..g.neighbors.len())
             .map(|_| rng.gen_range(0.1..1.0))
             .collect();
-        let a: Vec<f64> = (0..g.neighbors.len())
+        let raw: Vec<f64> = (0..g.neighbors.len())
             .map(|_| rng.gen_range(0.0..a_max))
             .collect();
+        let mirror = crate::graph_check::mirror_index(&g);
+        let a = (0..raw.len()).map(|e| raw[e].max(raw[mirror[e]])).collect();
         (g, f, w, a)
     }
 
     #[test]
     fn fused_pcg_matches_the_textbook_loop_bit_for_bit() {
-        let (g, f, w, a) = fixture(7, 50.0);
+        let (g, f, w, a) = random_system(7, 4, 50.0);
         let n = f.len();
         let m = Model::new_unchecked(&g, &w, &f, None, &SolveParams::default());
         for (steps, rtol) in [(1, 0.0), (7, 0.0), (100, 0.0), (10_000, 1e-8)] {
@@ -324,7 +332,7 @@ mod tests {
     /// of the one-pass loop, and the same bits on one thread and on two.
     #[test]
     fn chunked_pcg_is_the_loop_up_to_rounding_whatever_the_thread_count() {
-        let (g, f, w, a) = fixture(8, 5.0);
+        let (g, f, w, a) = random_system(8, 4, 5.0);
         let m = Model::new_unchecked(&g, &w, &f, None, &SolveParams::default());
         let run = |threads: usize, chunk: Option<usize>| {
             let mut x = f.clone();

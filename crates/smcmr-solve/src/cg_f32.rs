@@ -472,31 +472,8 @@ mod tests {
     use super::*;
     use crate::model::Model;
     use crate::SolveParams;
-    use rand::{Rng, SeedableRng};
-
-    /// A level-`level` icosphere's graph (n not a multiple of 8: padding rows) with random
-    /// `f` in [-1, 1), weights in [0.1, 1) and symmetric coefficients in [0, a_max).
-    fn fixture(
-        seed: u64,
-        level: u32,
-        a_max: f64,
-    ) -> (mesh_io::VertexGraph, Vec<f64>, Vec<f64>, Vec<f64>) {
-        let mesh = curvature::shapes::icosphere(1.0, level).unwrap();
-        let g = mesh_io::VertexGraph::new(&mesh);
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let n = mesh.n_vertices();
-        let f: Vec<f64> = (0..n).map(|_| rng.gen_range(-1.0..1.0)).collect();
-        let w: Vec<f64> = (0..g.neighbors.len())
-            .map(|_| rng.gen_range(0.1..1.0))
-            .collect();
-        let raw: Vec<f64> = (0..g.neighbors.len())
-            .map(|_| rng.gen_range(0.0..a_max))
-            .collect();
-        // symmetric, as the lagged coefficients are: a_lj = a_jl
-        let mirror = crate::graph_check::mirror_index(&g);
-        let a = (0..raw.len()).map(|e| raw[e].max(raw[mirror[e]])).collect();
-        (g, f, w, a)
-    }
+    // the f64 CG's fixture: symmetric coefficients, n not a multiple of 8
+    use crate::cg::tests::random_system as fixture;
 
     fn run(
         g: &mesh_io::VertexGraph,
@@ -603,6 +580,6 @@ mod tests {
         s.load(&a);
         let mut x = f.clone();
         s.solve(&mut x, 30, 0.0);
-        assert!(s.x[n..].iter().all(|&v| v == 0.0) && s.x.len() % 8 == 0);
+        assert!(s.x[n..].iter().all(|&v| v == 0.0) && s.x.len().is_multiple_of(8));
     }
 }
