@@ -11,7 +11,7 @@ use crate::gradient::residual_from_b;
 use crate::model::Model;
 use crate::solve::{rel_change, ChannelLog};
 use crate::variation::local_variation_sq_into;
-use crate::{Error, SolveParams};
+use crate::{CgPrecision, Error, SolveParams};
 use rayon::prelude::*;
 
 /// From `u^0 = f`, `outer` times: freeze `a = a(u^{k-1})` and run at most `cg_max`
@@ -128,23 +128,14 @@ fn record(
     Ok(rc)
 }
 
-/// The arithmetic of [`run_batch`]'s CG.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Precision {
-    /// [`pcg_block`] in `f64` (sequential: channel by channel the bits of [`run`]).
-    Double,
-    /// [`pcg_block_f32`]: eight (`par`: four) `f32` lanes with `f64` inner products, the
-    /// iterates of `Double` to the CG's rounding sensitivity.
-    Single,
-}
-
 /// [`run`] for several channels at once (the separate mode: each channel its own model,
 /// coefficients and stop), with the inner CG solves of every outer iteration advanced
-/// together on per-channel coefficients. With [`Precision::Double`] the CG is
+/// together on per-channel coefficients (`precision`: the solver parameter of that name,
+/// passed on its own so that tests can run both). With [`CgPrecision::Double`] the CG is
 /// [`pcg_block`] and, channel by channel, the result, the log and every bit are those of
 /// [`run`] (tested): only the memory layout differs (the channels' vectors interleaved
 /// vertex-major, their coefficients edge-major), which lets one pass over the graph serve
-/// every channel in SIMD lanes. With [`Precision::Single`] (what [`crate::solve()`] uses;
+/// every channel in SIMD lanes. With [`CgPrecision::Single`] (what [`crate::solve()`] uses;
 /// at most [`LANES`] channels, [`LANES_LARGE`] with `par`) it is [`pcg_block_f32`]: the
 /// coefficients, data and iterates rounded to `f32` as they are packed, eight (four)
 /// lanes whatever the channel count, the result that of `Double` to the early-stopped
@@ -171,20 +162,20 @@ pub(crate) fn run_batch(
     outer: usize,
     cg_max: usize,
     par: bool,
-    precision: Precision,
+    precision: CgPrecision,
 ) -> Result<Vec<(Vec<f64>, ChannelLog)>, Error> {
     let Some(m0) = ms.first() else {
         return Ok(Vec::new());
     };
     if ms.len() == 1 {
         return Ok(vec![match precision {
-            Precision::Double => run(m0, params, outer, cg_max)?,
-            Precision::Single => run_single(m0, params, outer, cg_max)?,
+            CgPrecision::Double => run(m0, params, outer, cg_max)?,
+            CgPrecision::Single => run_single(m0, params, outer, cg_max)?,
         }]);
     }
     let lanes = if par { LANES_LARGE } else { LANES };
     assert!(
-        precision == Precision::Double || ms.len() <= lanes,
+        precision == CgPrecision::Double || ms.len() <= lanes,
         "{} channels in one block of {lanes} f32 lanes",
         ms.len()
     );
@@ -225,7 +216,7 @@ pub(crate) fn run_batch(
         // not on one large mesh's path, whose passes are memory-bound: there a padded
         // lane is a quarter more stream (1.77M vertices, solve stage 20.7 / 22.4 -> 23.1
         // / 24.3 s padded); in single precision the block is always four or eight wide
-        let single = precision == Precision::Single;
+        let single = precision == CgPrecision::Single;
         let d = match (single, par) {
             (true, _) => lanes,
             (false, true) => active.len(),
@@ -542,7 +533,7 @@ mod tests {
                 .collect();
             for (outer, cg_max) in [(1, 5), (3, 100), (6, 40)] {
                 let batch =
-                    run_batch(&ms, &params, outer, cg_max, false, Precision::Double).unwrap();
+                    run_batch(&ms, &params, outer, cg_max, false, CgPrecision::Double).unwrap();
                 if outer == 6 {
                     // the case this test is for: channels leave the batch at different times
                     let its: Vec<usize> = batch.iter().map(|(_, l)| l.iterations).collect();
@@ -604,8 +595,8 @@ mod tests {
             .iter()
             .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
             .collect();
-        let seq = run_batch(&ms, &params, 3, 100, false, Precision::Double).unwrap();
-        let par = run_batch(&ms, &params, 3, 100, true, Precision::Double).unwrap();
+        let seq = run_batch(&ms, &params, 3, 100, false, CgPrecision::Double).unwrap();
+        let par = run_batch(&ms, &params, 3, 100, true, CgPrecision::Double).unwrap();
         for (c, ((us, ls), (up, lp))) in seq.iter().zip(&par).enumerate() {
             assert_eq!(ls.iterations, lp.iterations, "channel {c}");
             assert_eq!(ls.inner, lp.inner, "channel {c}");
@@ -627,7 +618,7 @@ mod tests {
         }
     }
 
-    /// The single-precision paths (`Precision::Single`: the benchmark's eight f32 lanes,
+    /// The single-precision paths (`CgPrecision::Single`: the benchmark's eight f32 lanes,
     /// one large mesh's four, a single channel's [`run_single`]) give the double-precision batch's result to within the early-stopped CG's rounding sensitivity
     /// (measured: `u` to 6.1e-4 of its range, `J` to 1.2e-5, most channels 3e-7; a wrong
     /// lane, slot or coefficient would be O(1)), with the same iteration counts, `J`
@@ -657,8 +648,8 @@ mod tests {
                 .iter()
                 .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
                 .collect();
-            let dbl = run_batch(&ms, &params, 3, 100, false, Precision::Double).unwrap();
-            let sgl = run_batch(&ms, &params, 3, 100, par, Precision::Single).unwrap();
+            let dbl = run_batch(&ms, &params, 3, 100, false, CgPrecision::Double).unwrap();
+            let sgl = run_batch(&ms, &params, 3, 100, par, CgPrecision::Single).unwrap();
             for (c, ((ud, ld), (us, ls))) in dbl.iter().zip(&sgl).enumerate() {
                 assert_eq!(ld.iterations, ls.iterations, "d {d}, channel {c}");
                 let range = ud.iter().fold(0.0f64, |m, v| m.max(v.abs()));

@@ -4,7 +4,6 @@ use crate::bfs_order::{bfs_order, permute_graph, unpermute_entries, unpermute_ve
 use crate::block_cg::PAR_FROM_VERTICES;
 use crate::block_cg_f32::{LANES, LANES_LARGE};
 use crate::graph_check::check_graph;
-use crate::irls::Precision;
 use crate::model::{check_beta_factor, Model};
 use crate::weights::{check_field, edge_weights_unchecked};
 use crate::{exact, irls, joint_solve, pfb, Coupling, Error, Scheme, SolveParams};
@@ -222,10 +221,7 @@ fn solve_irls_batched(
         .map(|fc| Model::new_unchecked(graph, &w, fc, beta_factor, params))
         .collect();
     let work: Vec<usize> = (0..ms.len()).filter(|&c| !ms[c].flat).collect();
-    let precision = match params.precision {
-        crate::CgPrecision::Single => Precision::Single,
-        crate::CgPrecision::Double => Precision::Double,
-    };
+    let precision = params.precision;
     let par = graph.n_vertices() >= PAR_FROM_VERTICES;
     let group = if par { LANES_LARGE } else { LANES };
     let groups: Vec<Vec<Model<'_>>> = work
