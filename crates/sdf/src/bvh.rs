@@ -1029,47 +1029,63 @@ fn best_split(
 /// The SAH sweep over one axis's bins: every split after bin `k - 1` with both sides
 /// nonempty, its cost `A_L P_L + A_R P_R`, into `best` when strictly cheaper (so the first
 /// axis and the highest `k` win ties).
+///
+/// Only the splits just below a nonempty bin are evaluated: the splits inside a run of
+/// empty bins have the same two sides, so the same cost bit for bit (an empty bin's box
+/// is the identity of `grow`), and of those the highest `k`, which the ties keep, is the
+/// one below the run's next nonempty bin. The result is the sweep over every bin's
+/// (`sweep_every_bin` in the tests), at a cost that follows the nonempty bins: most of a
+/// build's nodes hold a few triangles, and there the 16-bin sweeps were about half of it.
 fn sweep(
     axis: usize,
     bb: &[Aabb; BINS],
     cnt: &[u32; BINS],
     best: &mut Option<(usize, usize, f32)>,
 ) {
-    // left areas/counts for splits after bin k
+    let mut nz = [0usize; BINS];
+    let mut m = 0;
+    for (k, &c) in cnt.iter().enumerate() {
+        if c > 0 {
+            nz[m] = k;
+            m += 1;
+        }
+    }
+    // left areas/counts up to and including the j-th nonempty bin
     let mut la = [0.0f32; BINS];
     let mut lc = [0u32; BINS];
     let mut acc = Aabb::EMPTY;
     let mut c = 0;
-    for k in 0..BINS {
-        acc.grow(&bb[k]);
-        c += cnt[k];
-        la[k] = acc.half_area();
-        lc[k] = c;
+    for j in 0..m {
+        acc.grow(&bb[nz[j]]);
+        c += cnt[nz[j]];
+        la[j] = acc.half_area();
+        lc[j] = c;
     }
+    // the split below the j-th nonempty bin: bins < nz[j] left, the rest right
     let mut acc = Aabb::EMPTY;
     let mut c = 0;
-    for k in (1..BINS).rev() {
-        acc.grow(&bb[k]);
-        c += cnt[k];
-        let (nl, nr) = (lc[k - 1], c);
-        if nl == 0 || nr == 0 {
-            continue;
-        }
-        let cost = la[k - 1] * nl.div_ceil(4) as f32 + acc.half_area() * nr.div_ceil(4) as f32;
+    for j in (1..m).rev() {
+        acc.grow(&bb[nz[j]]);
+        c += cnt[nz[j]];
+        let (nl, nr) = (lc[j - 1], c);
+        let cost = la[j - 1] * nl.div_ceil(4) as f32 + acc.half_area() * nr.div_ceil(4) as f32;
         if best.is_none_or(|b| cost < b.2) {
-            *best = Some((axis, k, cost));
+            *best = Some((axis, nz[j], cost));
         }
     }
 }
 
-/// Moves the items with `pred` to the front; returns how many there are.
+/// Moves the items with `pred` to the front; returns how many there are. The order is
+/// that of swapping each item with `pred` to the front as it comes (Lomuto), written with
+/// selects instead of a branch on `pred`, which a build's splits cannot predict.
 fn partition(s: &mut [u32], pred: impl Fn(u32) -> bool) -> usize {
     let mut m = 0;
     for i in 0..s.len() {
-        if pred(s[i]) {
-            s.swap(i, m);
-            m += 1;
-        }
+        let (x, y) = (s[i], s[m]);
+        let p = pred(x);
+        s[m] = if p { x } else { y };
+        s[i] = if p { y } else { x };
+        m += p as usize;
     }
     m
 }
@@ -1079,8 +1095,44 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    /// [`sweep`] as it was, over every bin (the reference of the sweep over the nonempty
+    /// bins only).
+    fn sweep_every_bin(
+        axis: usize,
+        bb: &[Aabb; BINS],
+        cnt: &[u32; BINS],
+        best: &mut Option<(usize, usize, f32)>,
+    ) {
+        // left areas/counts for splits after bin k
+        let mut la = [0.0f32; BINS];
+        let mut lc = [0u32; BINS];
+        let mut acc = Aabb::EMPTY;
+        let mut c = 0;
+        for k in 0..BINS {
+            acc.grow(&bb[k]);
+            c += cnt[k];
+            la[k] = acc.half_area();
+            lc[k] = c;
+        }
+        let mut acc = Aabb::EMPTY;
+        let mut c = 0;
+        for k in (1..BINS).rev() {
+            acc.grow(&bb[k]);
+            c += cnt[k];
+            let (nl, nr) = (lc[k - 1], c);
+            if nl == 0 || nr == 0 {
+                continue;
+            }
+            let cost = la[k - 1] * nl.div_ceil(4) as f32 + acc.half_area() * nr.div_ceil(4) as f32;
+            if best.is_none_or(|b| cost < b.2) {
+                *best = Some((axis, k, cost));
+            }
+        }
+    }
+
     /// [`best_split`] as it was: one pass over the triangles per axis, the boxes binned
-    /// one lane at a time (the reference of the fused SSE pass; the sweep is shared).
+    /// one lane at a time, swept over every bin (the reference of the fused SSE pass and
+    /// of the sweep over nonempty bins).
     fn best_split_per_axis(
         idx: &[u32],
         boxes: &[Aabb],
@@ -1102,7 +1154,7 @@ mod tests {
                 cnt[b] += 1;
                 bb[b].grow_scalar(&boxes[i as usize]);
             }
-            sweep(axis, &bb, &cnt, &mut best);
+            sweep_every_bin(axis, &bb, &cnt, &mut best);
         }
         best
     }
@@ -1141,8 +1193,13 @@ mod tests {
             };
             assert_eq!(bits(&x), bits(&y));
         }
-        for trial in 0..200 {
-            let n = rng.gen_range(3..400);
+        for trial in 0..400 {
+            // half the trials few triangles: most bins empty
+            let n = if trial % 2 == 0 {
+                rng.gen_range(3..24)
+            } else {
+                rng.gen_range(3..400)
+            };
             let flat = trial % 5; // 0..2: that axis flat, else none
             let mut boxes = Vec::with_capacity(n);
             let mut cents = Vec::with_capacity(n);
@@ -1182,6 +1239,27 @@ mod tests {
         let idx: Vec<u32> = (0..9).collect();
         let cb = Aabb::point(cents[0]);
         assert!(best_split(&idx, &one, &cents, &cb).is_none());
+    }
+
+    /// The branch-free partition leaves the items in the order of the branching one.
+    #[test]
+    fn partition_keeps_the_lomuto_order() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for n in [0usize, 1, 2, 7, 64, 1000] {
+            let v: Vec<u32> = (0..n).map(|_| rng.gen_range(0..50)).collect();
+            let pred = |x: u32| x.is_multiple_of(3);
+            let mut want = v.clone();
+            let mut m = 0;
+            for i in 0..n {
+                if pred(want[i]) {
+                    want.swap(i, m);
+                    m += 1;
+                }
+            }
+            let mut got = v.clone();
+            assert_eq!(partition(&mut got, pred), m);
+            assert_eq!(got, want, "n {n}");
+        }
     }
 
     #[test]
