@@ -130,8 +130,8 @@ fn record(
 
 /// [`run`] for several channels at once (the separate mode: each channel its own model,
 /// coefficients and stop), with the inner CG solves of every outer iteration advanced
-/// together on per-channel coefficients (`precision`: the solver parameter of that name,
-/// passed on its own so that tests can run both). With [`CgPrecision::Double`] the CG is
+/// together on per-channel coefficients, in the arithmetic of `params.precision`. With
+/// [`CgPrecision::Double`] the CG is
 /// [`pcg_block`] and, channel by channel, the result, the log and every bit are those of
 /// [`run`] (tested): only the memory layout differs (the channels' vectors interleaved
 /// vertex-major, their coefficients edge-major), which lets one pass over the graph serve
@@ -162,8 +162,8 @@ pub(crate) fn run_batch(
     outer: usize,
     cg_max: usize,
     par: bool,
-    precision: CgPrecision,
 ) -> Result<Vec<(Vec<f64>, ChannelLog)>, Error> {
+    let precision = params.precision;
     let Some(m0) = ms.first() else {
         return Ok(Vec::new());
     };
@@ -496,6 +496,14 @@ fn block_coefficients_par<T: Lane + Send>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `params` with the CG in `precision`.
+    fn with(params: &SolveParams, precision: CgPrecision) -> SolveParams {
+        SolveParams {
+            precision,
+            ..*params
+        }
+    }
     use rand::{Rng, SeedableRng};
 
     /// The batched IRLS is, channel by channel, the single-channel one: same iterates to
@@ -532,8 +540,14 @@ mod tests {
                 .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
                 .collect();
             for (outer, cg_max) in [(1, 5), (3, 100), (6, 40)] {
-                let batch =
-                    run_batch(&ms, &params, outer, cg_max, false, CgPrecision::Double).unwrap();
+                let batch = run_batch(
+                    &ms,
+                    &with(&params, CgPrecision::Double),
+                    outer,
+                    cg_max,
+                    false,
+                )
+                .unwrap();
                 if outer == 6 {
                     // the case this test is for: channels leave the batch at different times
                     let its: Vec<usize> = batch.iter().map(|(_, l)| l.iterations).collect();
@@ -595,8 +609,8 @@ mod tests {
             .iter()
             .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
             .collect();
-        let seq = run_batch(&ms, &params, 3, 100, false, CgPrecision::Double).unwrap();
-        let par = run_batch(&ms, &params, 3, 100, true, CgPrecision::Double).unwrap();
+        let seq = run_batch(&ms, &with(&params, CgPrecision::Double), 3, 100, false).unwrap();
+        let par = run_batch(&ms, &with(&params, CgPrecision::Double), 3, 100, true).unwrap();
         for (c, ((us, ls), (up, lp))) in seq.iter().zip(&par).enumerate() {
             assert_eq!(ls.iterations, lp.iterations, "channel {c}");
             assert_eq!(ls.inner, lp.inner, "channel {c}");
@@ -648,8 +662,8 @@ mod tests {
                 .iter()
                 .map(|fc| Model::new_unchecked(&g, &w, fc, None, &params))
                 .collect();
-            let dbl = run_batch(&ms, &params, 3, 100, false, CgPrecision::Double).unwrap();
-            let sgl = run_batch(&ms, &params, 3, 100, par, CgPrecision::Single).unwrap();
+            let dbl = run_batch(&ms, &with(&params, CgPrecision::Double), 3, 100, false).unwrap();
+            let sgl = run_batch(&ms, &with(&params, CgPrecision::Single), 3, 100, par).unwrap();
             for (c, ((ud, ld), (us, ls))) in dbl.iter().zip(&sgl).enumerate() {
                 assert_eq!(ld.iterations, ls.iterations, "d {d}, channel {c}");
                 let range = ud.iter().fold(0.0f64, |m, v| m.max(v.abs()));

@@ -221,7 +221,6 @@ fn solve_irls_batched(
         .map(|fc| Model::new_unchecked(graph, &w, fc, beta_factor, params))
         .collect();
     let work: Vec<usize> = (0..ms.len()).filter(|&c| !ms[c].flat).collect();
-    let precision = params.precision;
     let par = graph.n_vertices() >= PAR_FROM_VERTICES;
     let group = if par { LANES_LARGE } else { LANES };
     let groups: Vec<Vec<Model<'_>>> = work
@@ -237,12 +236,12 @@ fn solve_irls_batched(
     let solved: Vec<Vec<(Vec<f64>, ChannelLog)>> = if par {
         groups
             .iter()
-            .map(|g| irls::run_batch(g, params, outer, cg_max, true, precision))
+            .map(|g| irls::run_batch(g, params, outer, cg_max, true))
             .collect::<Result<_, Error>>()?
     } else {
         groups
             .par_iter()
-            .map(|g| irls::run_batch(g, params, outer, cg_max, false, precision))
+            .map(|g| irls::run_batch(g, params, outer, cg_max, false))
             .collect::<Result<_, Error>>()?
     };
     let mut solved = solved.into_iter().flatten();
