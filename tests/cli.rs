@@ -371,6 +371,8 @@ fn cache_reruns_only_what_changed() {
         "--seg-only",
         "--cache",
         cache.to_str().unwrap(),
+        "--feature",
+        "spectral",
         "-k",
         "4",
         "--p",
@@ -1044,13 +1046,11 @@ fn the_combined_feature_reuses_both_modes_cached_stages() {
     let ms = snowman_file(&d);
     let cache = d.join("cache").display().to_string();
     let o = d.join("o").display().to_string();
-    let seg = |feature: &str| {
-        let r = run(&[
+    let seg = |extra: &[&str]| {
+        let mut a = vec![
             "-v",
             "segment",
             &ms,
-            "--feature",
-            feature,
             "-k",
             "3",
             "--seg-only",
@@ -1058,17 +1058,21 @@ fn the_combined_feature_reuses_both_modes_cached_stages() {
             &cache,
             "-o",
             &o,
-        ]);
+        ];
+        a.extend_from_slice(extra);
+        let r = run(&a);
         assert!(r.status.success(), "{}", stderr(&r));
         cache_line(&r)
     };
-    seg("spectral");
-    seg("sdf");
-    // the combination computes no eigenpairs, casts no rays and re-solves neither part
-    let c = seg("spectral+sdf");
+    // the single modes with the combination's d, rays and outer (its defaults differ)
+    seg(&["--feature", "spectral", "-d", "6", "--outer", "2"]);
+    seg(&["--feature", "sdf", "--rays", "10", "--outer", "2"]);
+    // the combination computes no eigenpairs and casts no rays; it solves both parts in
+    // one artifact (their channels share the CG blocks)
+    let c = seg(&["--feature", "spectral+sdf"]);
     assert_eq!(count(&c, "spectra"), (0, 1), "{c}");
     assert_eq!(count(&c, "sdf"), (0, 1), "{c}");
-    assert_eq!(count(&c, "solve"), (1, 2), "{c}");
+    assert_eq!(count(&c, "solve"), (1, 0), "{c}");
     assert_eq!(count(&c, "cluster"), (1, 0), "{c}");
     // and a new SDF weight re-runs step 2 only
     let r = run(&[
@@ -1086,7 +1090,7 @@ fn the_combined_feature_reuses_both_modes_cached_stages() {
         &o,
     ]);
     let c = cache_line(&r);
-    assert_eq!(count(&c, "solve"), (0, 3), "{c}");
+    assert_eq!(count(&c, "solve"), (0, 1), "{c}");
     assert_eq!(count(&c, "cluster"), (1, 0), "{c}");
 }
 

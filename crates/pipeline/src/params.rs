@@ -26,8 +26,9 @@ pub enum Feature {
     Spectral,
     /// The shape diameter function (one channel).
     Sdf,
-    /// Both: the spectral channels and the SDF channel, each group minimised as in its own
-    /// mode (its own alpha and boundary weights; the cached single-mode u* are reused), then
+    /// Both: the spectral channels and the SDF channel, each group minimised with its own
+    /// functionals (its own alpha and boundary weights, as in its own mode; the channels of
+    /// both share the CG blocks, `smcmr_solve::solve_groups`), then
     /// clustered together with each group scaled to unit total variance and the SDF group
     /// weighted by `sdf_weight` (see [`crate::stages::cluster_channels`]).
     /// The default: on the tuning quarter of the benchmark it scored 1-RI 0.141 / HD 0.150
@@ -218,7 +219,8 @@ pub struct Params {
     /// total variance a part must explain to be worth adding), default 0.02 (chosen on
     /// the tuning quarter; see docs/results/README.md).
     pub k_penalty: f64,
-    /// Spectral channels d (default 8; at most `eigs`).
+    /// Spectral channels d (default: 8 for spectral, 6 for spectral+sdf; at most `eigs`;
+    /// see [`Params::spectral_d`]).
     pub d: Option<usize>,
     /// Eigenpairs computed (k of the paper; the paper computes 15), default: d, the
     /// channels step 1 reads ([`Params::eigs`]). Set it to share one spectra artifact
@@ -226,8 +228,8 @@ pub struct Params {
     pub eigs: Option<usize>,
     /// sigma of the affinity weights (2.2), in (0, 1], default 0.5.
     pub affinity_sigma: f64,
-    /// SDF rays per cone, default 24.
-    pub rays: usize,
+    /// SDF rays per cone (default: 24 for sdf, 12 for spectral+sdf; see [`Params::rays`]).
+    pub rays: Option<usize>,
     /// SDF cone angle, degrees, default 120.
     pub cone: f64,
     /// SDF ray caster, default bvh.
@@ -250,8 +252,9 @@ pub struct Params {
     pub max_iter: usize,
     /// Minimisation scheme, default irls.
     pub scheme: SchemeName,
-    /// IRLS outer iterations, default 3.
-    pub outer: usize,
+    /// IRLS outer iterations (default: 3 for spectral and sdf, 2 for spectral+sdf; see
+    /// [`Params::outer`]).
+    pub outer: Option<usize>,
     /// IRLS conjugate-gradient cap per outer iteration, default 100.
     pub cg_max: usize,
     /// Channel coupling of step 1, default separate. `joint` minimises one functional whose
@@ -299,8 +302,9 @@ impl Default for Params {
             d: None,
             eigs: None,
             affinity_sigma: 0.5,
-            // the sdf crate's defaults (24 rays, a 120 degree cone; why: `sdf::SdfParams`)
-            rays: sdf.rays,
+            // the sdf crate's cone (120 degrees; why: `sdf::SdfParams`); the ray count
+            // depends on the mode (`Params::rays`)
+            rays: None,
             cone: sdf.cone_angle_deg,
             ray_backend: RayBackend::Bvh,
             p: 0.8,
@@ -310,7 +314,7 @@ impl Default for Params {
             tol: 1e-4,
             max_iter: 200,
             scheme: SchemeName::Irls,
-            outer: 3,
+            outer: None,
             cg_max: 100,
             coupling: Coupling::Separate,
             method: None,
@@ -333,8 +337,17 @@ impl Default for Params {
 
 /// Default K for a mesh file when none is given.
 pub const DEFAULT_K: usize = 4;
-/// Default spectral channel count.
+/// Default spectral channel count of the spectral mode.
 pub const DEFAULT_D: usize = 8;
+/// Default spectral channel count of the spectral+sdf mode (see [`Params::spectral_d`]).
+pub const DEFAULT_D_COMBINED: usize = 6;
+/// Default IRLS outer iterations of the spectral and sdf modes.
+pub const DEFAULT_OUTER: usize = 3;
+/// Default IRLS outer iterations of the spectral+sdf mode (see [`Params::outer`]).
+pub const DEFAULT_OUTER_COMBINED: usize = 2;
+/// Default SDF rays per cone of the spectral+sdf mode (see [`Params::rays`]); the sdf
+/// mode's is the sdf crate's ([`sdf::SdfParams`], 24).
+pub const DEFAULT_RAYS_COMBINED: usize = 10;
 
 /// Every parameter's name, as in manifests (`snake_case`); the command line spells them
 /// with dashes ([`flag`]).
@@ -417,10 +430,21 @@ impl Params {
             .sum()
     }
 
-    /// The spectral channel count in force: `d` (default [`DEFAULT_D`]), at most `eigs`
-    /// when that is given.
+    /// The spectral channel count in force: `d` (default [`DEFAULT_D`], 8, in the
+    /// spectral mode and [`DEFAULT_D_COMBINED`], 6, in spectral+sdf), at most `eigs` when
+    /// that is given.
+    ///
+    /// Why 6 in spectral+sdf: on the 304 benchmark meshes (12 rays) it scored 1-RI / HD
+    /// 0.1274 / 0.1215 against 0.1280 / 0.1214 with 8 channels (24 rays), at a third less
+    /// of the spectra and solve stages; and with the SDF channel its u* block is 7
+    /// channels, one eight-lane CG block (`smcmr_solve::solve_groups`). The spectral mode
+    /// keeps 8: at 6 it scored 0.1992 / 0.1940 against 0.1968 / 0.1907
+    /// (docs/results/README.md, "The default mode against 20x").
     pub fn spectral_d(&self) -> usize {
-        let d = self.d.unwrap_or(DEFAULT_D);
+        let d = self.d.unwrap_or(match self.feature {
+            Feature::SpectralSdf => DEFAULT_D_COMBINED,
+            _ => DEFAULT_D,
+        });
         self.eigs.map_or(d, |e| d.min(e))
     }
 
@@ -444,11 +468,47 @@ impl Params {
             .collect()
     }
 
-    /// The parameters of one single feature `f` of a combination: `feature = f`, and alpha
-    /// the one given, else `f`'s own default. For a single feature, `self` itself.
+    /// SDF rays per cone in force: `rays`, else 24 (the sdf crate's default) in the sdf
+    /// mode and [`DEFAULT_RAYS_COMBINED`], 12, in spectral+sdf.
+    ///
+    /// Why 12 in spectral+sdf: there the SDF is one channel of seven beside the spectral
+    /// ones, and on the 304 benchmark meshes 12 rays scored within 0.001 of 24 (1-RI / HD
+    /// 0.1281 / 0.1220 against 0.1280 / 0.1214, both with 8 spectral channels) at 60 % of
+    /// the sdf stage (docs/results/README.md). The sdf mode keeps 24 (section "SDF ray
+    /// count").
+    pub fn rays(&self) -> usize {
+        self.rays.unwrap_or(match self.feature {
+            Feature::SpectralSdf => DEFAULT_RAYS_COMBINED,
+            _ => sdf::SdfParams::default().rays,
+        })
+    }
+
+    /// IRLS outer iterations in force: `outer`, else [`DEFAULT_OUTER`] (3) in the single
+    /// modes and [`DEFAULT_OUTER_COMBINED`] (2) in spectral+sdf.
+    ///
+    /// Why 2 in spectral+sdf: on the 304 benchmark meshes (d = 6, 10 rays) it scored 1-RI /
+    /// HD 0.1282 / 0.1204 against 0.1282 / 0.1217 with 3, at two thirds of the solve
+    /// stage; on the tuning quarter (ids = 1 mod 4) 0.1214 / 0.1199 against 0.1192 / 0.1204
+    /// (1: 0.1364 / 0.1248). The single modes keep 3 (their tables were made with it).
+    pub fn outer(&self) -> usize {
+        self.outer.unwrap_or(match self.feature {
+            Feature::SpectralSdf => DEFAULT_OUTER_COMBINED,
+            _ => DEFAULT_OUTER,
+        })
+    }
+
+    /// The parameters of one single feature `f` of a combination: `feature = f`, alpha the
+    /// one given, else `f`'s own default, and the combination's `d`, `rays` and `outer` in force
+    /// (its defaults differ from the single modes'). For a single feature, `self` itself.
     pub fn part(&self, f: Feature) -> Params {
+        if f == self.feature {
+            return self.clone();
+        }
         Params {
             feature: f,
+            d: Some(self.spectral_d()),
+            rays: Some(self.rays()),
+            outer: Some(self.outer()),
             ..self.clone()
         }
     }
@@ -491,6 +551,8 @@ impl Params {
             k: k.map(KChoice::Fixed).or(self.k),
             d: Some(self.spectral_d()),
             eigs: Some(self.eigs()),
+            rays: Some(self.rays()),
+            outer: Some(self.outer()),
             alpha: match self.feature {
                 Feature::SpectralSdf => self.alpha,
                 _ => Some(self.alpha()),
@@ -534,7 +596,16 @@ impl Params {
         };
         match name {
             "k" => Some(format!("{DEFAULT_K}; 3 for the embedded mesh")),
-            "d" => Some(format!("{DEFAULT_D} (at most --eigs)")),
+            "d" => Some(format!(
+                "{DEFAULT_D_COMBINED} for spectral+sdf, {DEFAULT_D} for spectral (at most --eigs)"
+            )),
+            "outer" => Some(format!(
+                "{DEFAULT_OUTER_COMBINED} for spectral+sdf, {DEFAULT_OUTER} for spectral and sdf"
+            )),
+            "rays" => Some(format!(
+                "{DEFAULT_RAYS_COMBINED} for spectral+sdf, {} for sdf",
+                sdf::SdfParams::default().rays
+            )),
             "eigs" => Some("d, the spectral channels used".into()),
             "alpha" => Some("10 for spectral channels, 1 for the sdf channel".into()),
             "method" => per_mode(&|p| show(&p.method())),
@@ -615,10 +686,10 @@ impl Params {
                 self.affinity_sigma
             ));
         }
-        if self.rays == 0 || self.rays > 10_000 {
+        if self.rays() == 0 || self.rays() > 10_000 {
             return bad(format!(
                 "--rays must be between 1 and 10000, got {}",
-                self.rays
+                self.rays()
             ));
         }
         if !(self.cone > 0.0 && self.cone < 180.0) {
@@ -650,7 +721,7 @@ impl Params {
         }
         for (n, v) in [
             ("max_iter", self.max_iter),
-            ("outer", self.outer),
+            ("outer", self.outer()),
             ("cg_max", self.cg_max),
             ("restarts", self.restarts),
         ] {
@@ -708,7 +779,7 @@ impl Params {
     pub fn solve_params(&self) -> smcmr_solve::SolveParams {
         let scheme = match self.scheme {
             SchemeName::Irls => smcmr_solve::Scheme::Irls {
-                outer: self.outer,
+                outer: self.outer(),
                 cg_max: self.cg_max,
             },
             SchemeName::Pfb => smcmr_solve::Scheme::Pfb,
@@ -777,6 +848,72 @@ mod tests {
             ..Params::default()
         };
         assert_eq!((both.d(), both.eigs()), (4, 3));
+    }
+
+    /// d, rays and outer default per mode (spectral+sdf 6 / 10 / 2, the single modes 8 /
+    /// 24 / 3); a given value wins in every mode; the parts of spectral+sdf carry the
+    /// combination's values (not their own modes'), and records carry them resolved.
+    #[test]
+    fn mode_dependent_defaults_and_the_parts_carry_the_combination_s() {
+        let of = |feature| Params {
+            feature,
+            ..Params::default()
+        };
+        let both = Params::default();
+        assert_eq!(both.feature, Feature::SpectralSdf);
+        let f = |p: &Params| (p.spectral_d(), p.rays(), p.outer());
+        assert_eq!(f(&both), (6, 10, 2));
+        assert_eq!(both.d(), 7);
+        assert_eq!(f(&of(Feature::Spectral)), (8, 24, 3));
+        assert_eq!((of(Feature::Sdf).rays(), of(Feature::Sdf).outer()), (24, 3));
+        for part in [Feature::Spectral, Feature::Sdf] {
+            let pp = both.part(part);
+            assert_eq!(pp.feature, part);
+            assert_eq!(f(&pp), (6, 10, 2), "{part:?}");
+        }
+        assert_eq!(both.part(Feature::Spectral).d(), 6);
+        assert_eq!(both.part(Feature::Sdf).d(), 1);
+        let given = Params {
+            d: Some(5),
+            rays: Some(30),
+            outer: Some(4),
+            ..Params::default()
+        };
+        assert_eq!(f(&given), (5, 30, 4));
+        assert_eq!(f(&given.part(Feature::Sdf)), (5, 30, 4));
+        let spectral = Params {
+            outer: Some(4),
+            ..of(Feature::Spectral)
+        };
+        assert_eq!(
+            spectral.solve_params().scheme,
+            smcmr_solve::Scheme::Irls {
+                outer: 4,
+                cg_max: 100
+            }
+        );
+        let r = both.effective(None);
+        assert_eq!((r.d, r.rays, r.outer), (Some(6), Some(10), Some(2)));
+        assert_eq!(
+            Params::default_text("rays").unwrap(),
+            "10 for spectral+sdf, 24 for sdf"
+        );
+        assert_eq!(
+            Params::default_text("outer").unwrap(),
+            "2 for spectral+sdf, 3 for spectral and sdf"
+        );
+        assert!(Params::default_text("d")
+            .unwrap()
+            .starts_with("6 for spectral+sdf, 8 for spectral"));
+        let e = Params {
+            rays: Some(0),
+            ..Params::default()
+        };
+        assert!(e
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("--rays must be between 1 and 10000, got 0"));
     }
 
     #[test]

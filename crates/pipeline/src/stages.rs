@@ -693,7 +693,7 @@ impl<'a> Run<'a> {
         let (sdf_side, rest) = rayon::join(
             || {
                 let t = Instant::now();
-                let r = sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Vertex);
+                let r = sdf(c, m, p.rays(), p.cone, p.ray_backend, Domain::Vertex);
                 let seconds = t.elapsed().as_secs_f64();
                 if let Ok((_, cached)) = &r {
                     notify(on_stage, &m.source, Stage::Sdf, seconds, *cached);
@@ -838,8 +838,8 @@ impl<'a> Run<'a> {
                     r?
                 }
             }
-            Stage::Sdf => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Vertex)?,
-            Stage::SdfFaces => sdf(c, m, p.rays, p.cone, p.ray_backend, Domain::Face)?,
+            Stage::Sdf => sdf(c, m, p.rays(), p.cone, p.ray_backend, Domain::Vertex)?,
+            Stage::SdfFaces => sdf(c, m, p.rays(), p.cone, p.ray_backend, Domain::Face)?,
             Stage::Solve => {
                 let h = if p.beta > 0.0 {
                     Some(self.art(Stage::Curvature)?)
@@ -864,16 +864,15 @@ impl<'a> Run<'a> {
                     };
                     match p.feature {
                         Feature::SpectralSdf => {
-                            // each part as in its own mode (same keys: cached single-mode
-                            // u* are reused), then stacked with their group in the
-                            // channel names
-                            let mut parts = Vec::new();
-                            for f in p.feature.parts() {
-                                let pp = p.part(*f);
-                                let feature = self.art(Stage::of_feature(*f))?;
-                                parts.push((*f, solve(c, m, &g, feature, h, &pp)?));
-                            }
-                            stack_solves(c, m, &parts)
+                            // each part its own functionals (as in its own mode), the
+                            // channels of both in shared CG blocks
+                            let parts = p
+                                .feature
+                                .parts()
+                                .iter()
+                                .map(|f| Ok((self.art(Stage::of_feature(*f))?, p.part(*f))))
+                                .collect::<Result<Vec<_>>>()?;
+                            solve_parts(c, m, &g, &parts, h, p)
                         }
                         _ => solve(c, m, &g, self.art(Stage::of_feature(p.feature))?, h, p),
                     }
@@ -1316,30 +1315,67 @@ fn solve<'g>(
     })
 }
 
-/// The `solve` artifact of a combined feature: the parts' u* channels stacked, each named
-/// `GROUP:NAME` (`spectral:u0`, ..., `sdf:u0`), with the parts' logs. Its key is made of the
-/// parts' digests, so it is as cached as they are.
-fn stack_solves(
+/// Stage `solve` of a combined feature: each part `(artifact, params)` minimised with its
+/// own functionals as in its own mode, all parts in one [`smcmr_solve::solve_groups`]
+/// (their channels share the CG blocks), the u* channels stacked, each named
+/// `GROUP:NAME` (`spectral:u0`, ..., `sdf:u0`), with the parts' logs in the same order.
+/// The key holds every part's solve parameters and input digest.
+fn solve_parts<'g>(
     cache: &Cache,
     m: &MeshInput,
-    parts: &[(Feature, (Artifact, bool))],
+    graph: &dyn Fn() -> &'g VertexGraph,
+    parts: &[(&Artifact, Params)],
+    h: Option<&Artifact>,
+    p: &Params,
 ) -> Result<(Artifact, bool)> {
+    let mut inputs = vec![m.digest.clone()];
+    inputs.extend(parts.iter().map(|(a, _)| a.header.digest.clone()));
+    if let Some(h) = h.filter(|_| p.beta > 0.0) {
+        inputs.push(h.header.digest.clone());
+    }
+    let sps: Vec<smcmr_solve::SolveParams> = parts
+        .iter()
+        .map(|(_, pp)| {
+            let mut sp = pp.solve_params();
+            if pp.d() == 1 {
+                // one channel: joint is separate (the same functional), as in `solve`
+                sp.coupling = smcmr_solve::Coupling::Separate;
+            }
+            sp
+        })
+        .collect();
     let key = key(
         Stage::Solve,
-        json!({ "stack": parts.iter().map(|(f, _)| show(f)).collect::<Vec<_>>() }),
-        std::iter::once(m.digest.clone())
-            .chain(parts.iter().map(|(_, (a, _))| a.header.digest.clone()))
-            .collect(),
+        json!({
+            "feature": p.feature,
+            "parts": parts
+                .iter()
+                .zip(&sps)
+                .map(|((_, pp), sp)| json!({ "feature": pp.feature, "d": pp.d(), "solve": sp }))
+                .collect::<Vec<_>>(),
+        }),
+        inputs,
     );
     cache.get_or_compute(key, || {
+        let fs = parts
+            .iter()
+            .map(|(a, pp)| feature_channels(a, pp))
+            .collect::<Result<Vec<_>>>()?;
+        let bf = match h.filter(|_| p.beta > 0.0) {
+            Some(h) => Some(beta_factor(field(h, m, "solve")?.channel(0))),
+            None => None,
+        };
+        let groups: Vec<(&[Vec<f64>], &smcmr_solve::SolveParams)> =
+            fs.iter().map(|f| f.as_slice()).zip(&sps).collect();
+        let solved = smcmr_solve::solve_groups(graph(), &groups, bf.as_deref())
+            .map_err(|e| Error::stage(&m.source, "solve", e))?;
         let (mut names, mut channels, mut log) = (Vec::new(), Vec::new(), Vec::new());
-        for (f, (a, _)) in parts {
-            let u = field(a, m, "solve")?;
-            for (c, n) in u.names.iter().enumerate() {
-                names.push(format!("{}:{n}", show(f)));
-                channels.push(u.channel(c).to_vec());
+        for ((_, pp), s) in parts.iter().zip(solved) {
+            for (c, u) in s.u.into_iter().enumerate() {
+                names.push(format!("{}:u{c}", show(&pp.feature)));
+                channels.push(u);
             }
-            log.extend(SolveMeta::of(a)?.log);
+            log.extend(s.log);
         }
         Ok((
             Payload::Field(Field::from_channels(Domain::Vertex, names, &channels)),

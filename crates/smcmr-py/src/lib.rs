@@ -491,9 +491,18 @@ fn py_spectra<'py>(
     }
 }
 
+/// The sdf mode's ray count (the default of `sdf()`, which computes the field alone).
+fn sdf_default_rays() -> usize {
+    Params {
+        feature: Feature::Sdf,
+        ..Params::default()
+    }
+    .rays()
+}
+
 /// Shape diameter function: (per_vertex, per_face, warnings).
 #[pyfunction]
-#[pyo3(signature = (v, f, rays=Params::default().rays as i64, cone=Params::default().cone, normalized=true, cache=None))]
+#[pyo3(signature = (v, f, rays=sdf_default_rays() as i64, cone=Params::default().cone, normalized=true, cache=None))]
 #[pyo3(name = "sdf")]
 fn py_sdf<'py>(
     py: Python<'py>,
@@ -512,7 +521,7 @@ fn py_sdf<'py>(
     }
     let p = Params {
         feature: Feature::Sdf,
-        rays: rays as usize,
+        rays: Some(rays as usize),
         cone,
         ..Params::default()
     };

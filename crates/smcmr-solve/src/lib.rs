@@ -59,7 +59,7 @@ pub use gradient::{energy_gradient, stationarity_residual};
 pub use graph_check::check_graph;
 pub use joint_energy::{joint_energy, joint_energy_gradient};
 pub use params::{CgPrecision, Coupling, Scheme, SolveParams};
-pub use solve::{solve, ChannelLog, Solution};
+pub use solve::{solve, solve_groups, ChannelLog, Solution};
 pub use unit_range::scale_to_unit_range;
 pub use variation::{local_variation_sq, regularisation_eps};
 pub use weights::edge_weights;

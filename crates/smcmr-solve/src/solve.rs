@@ -220,6 +220,25 @@ fn solve_irls_batched(
         .iter()
         .map(|fc| Model::new_unchecked(graph, &w, fc, beta_factor, params))
         .collect();
+    let (u, log) = irls_models(graph, &ms, params, outer, cg_max)?
+        .into_iter()
+        .unzip();
+    drop(ms);
+    Ok(Solution { u, log, weights: w })
+}
+
+/// The separate mode's IRLS on ready models (one per channel, each with its own weights,
+/// data and regularisers; `params` gives the iteration's `tol`, `cg_tol` and
+/// `precision`): the flat channels as they are, the others in blocks of [`LANES`]
+/// ([`LANES_LARGE`] from [`PAR_FROM_VERTICES`] vertices) through [`irls::run_batch`].
+/// Returns `(u, log)` per model, in order.
+fn irls_models(
+    graph: &VertexGraph,
+    ms: &[Model<'_>],
+    params: &SolveParams,
+    outer: usize,
+    cg_max: usize,
+) -> Result<Vec<(Vec<f64>, ChannelLog)>, Error> {
     let work: Vec<usize> = (0..ms.len()).filter(|&c| !ms[c].flat).collect();
     let par = graph.n_vertices() >= PAR_FROM_VERTICES;
     let group = if par { LANES_LARGE } else { LANES };
@@ -245,22 +264,103 @@ fn solve_irls_batched(
             .collect::<Result<_, Error>>()?
     };
     let mut solved = solved.into_iter().flatten();
-    let mut u = Vec::with_capacity(ms.len());
-    let mut log = Vec::with_capacity(ms.len());
-    for m in &ms {
+    let mut out = Vec::with_capacity(ms.len());
+    for m in ms {
         if m.flat {
-            let (uc, lc) = flat_channel(m);
-            u.push(uc);
-            log.push(lc);
+            out.push(flat_channel(m));
         } else {
-            let (uc, lc) = solved
-                .next()
-                .ok_or_else(|| Error::numerical("batched IRLS returned too few channels"))?;
-            u.push(uc);
-            log.push(lc);
+            out.push(
+                solved
+                    .next()
+                    .ok_or_else(|| Error::numerical("batched IRLS returned too few channels"))?,
+            );
         }
     }
-    Ok(Solution { u, log, weights: w })
+    Ok(out)
+}
+
+/// [`solve`] for several groups of channels on one graph, e.g. the spectral channels and
+/// the SDF channel of the spectral+sdf mode: group `g` is `(f_g, params_g)` and its
+/// [`Solution`] is the minimiser of its own functionals, with the edge weights of its own
+/// channels (`f_g`, `params_g.sigma`), its own `alpha`, `p`, `beta` and `eps`, as
+/// [`solve`]`(graph, f_g, params_g, beta_factor)` defines them.
+///
+/// When every group is in the separate mode's IRLS with the same iteration (`outer`,
+/// `cg_max`, `tol`, `cg_tol`, `precision`) and the mesh is below 200k vertices, the
+/// channels of all groups share the CG blocks: 6 spectral channels and the SDF channel
+/// make one block of eight single-precision lanes, where [`solve`] per group would run
+/// a block and a single-channel CG. A channel's lane computes what the channel computes
+/// alone in that block (the lanes do not mix), so a group whose channels [`solve`]
+/// would put in blocks gets the same bits as from [`solve`], and a single channel the
+/// result of [`solve`] to within the early-stopped single-precision CG's rounding
+/// sensitivity (the block's lane against [`crate::cg_f32`]'s sliced layout; tested).
+/// Measured on the 304 benchmark meshes (spectral+sdf, 6 + 1 channels): see
+/// docs/results/README.md, "The default mode against 20x". Otherwise each group is
+/// solved by [`solve`].
+///
+/// Shapes: every `f_g` has channels of `n = graph.n_vertices()` values; `beta_factor`
+/// (shared by the groups) has `n` values. Returns one [`Solution`] per group, in order.
+///
+/// # Errors
+/// As [`solve`], for the first group with a bad parameter or channel.
+pub fn solve_groups(
+    graph: &VertexGraph,
+    groups: &[(&[Vec<f64>], &SolveParams)],
+    beta_factor: Option<&[f64]>,
+) -> Result<Vec<Solution>, Error> {
+    check_graph(graph)?;
+    let n = graph.n_vertices();
+    for (f, params) in groups {
+        params.validate()?;
+        check_field(n, f)?;
+    }
+    if let Some(c) = beta_factor {
+        check_beta_factor(n, c)?;
+    }
+    let Some(&(_, p0)) = groups.first() else {
+        return Ok(Vec::new());
+    };
+    let iteration = |p: &SolveParams| match p.scheme {
+        Scheme::Irls { outer, cg_max } if p.coupling == Coupling::Separate => {
+            Some((outer, cg_max, p.tol, p.cg_tol, p.precision))
+        }
+        _ => None,
+    };
+    let shared = iteration(p0)
+        .filter(|it| {
+            groups
+                .iter()
+                .all(|(_, p)| iteration(p).as_ref() == Some(it))
+        })
+        .filter(|_| n < REORDER_FROM_VERTICES && groups.len() > 1);
+    let Some((outer, cg_max, ..)) = shared else {
+        return groups
+            .iter()
+            .map(|(f, p)| solve(graph, f, p, beta_factor))
+            .collect();
+    };
+    let weights: Vec<Vec<f64>> = groups
+        .iter()
+        .map(|(f, p)| edge_weights_unchecked(graph, f, p.sigma))
+        .collect();
+    let ms: Vec<Model<'_>> = groups
+        .iter()
+        .zip(&weights)
+        .flat_map(|((f, p), w)| {
+            f.iter()
+                .map(move |fc| Model::new_unchecked(graph, w, fc, beta_factor, p))
+        })
+        .collect();
+    let mut solved = irls_models(graph, &ms, p0, outer, cg_max)?.into_iter();
+    drop(ms);
+    Ok(groups
+        .iter()
+        .zip(weights)
+        .map(|((f, _), w)| {
+            let (u, log) = solved.by_ref().take(f.len()).unzip();
+            Solution { u, log, weights: w }
+        })
+        .collect())
 }
 
 /// A channel constant on every weighted edge: `u = f` is the exact minimiser (iterating
@@ -339,5 +439,120 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Six "spectral" channels in [-1, 1] (alpha 10) and one "sdf" channel in [0, 1]
+    /// (alpha 1, another sigma) on an icosphere: the two groups of the spectral+sdf mode.
+    fn two_groups() -> (
+        VertexGraph,
+        Vec<Vec<f64>>,
+        Vec<Vec<f64>>,
+        SolveParams,
+        SolveParams,
+    ) {
+        let mesh = curvature::shapes::icosphere(1.0, 3).unwrap();
+        let g = VertexGraph::new(&mesh);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        // piecewise smooth: a step across a random plane plus noise, so that the
+        // boundary weights and the sparsity term both matter
+        let mut channel = |lo: f64, hi: f64| -> Vec<f64> {
+            let nrm = [rng.gen_range(-1.0..1.0), rng.gen_range(-1.0..1.0), 0.5];
+            mesh.vertices
+                .iter()
+                .map(|v| {
+                    let side = v[0] * nrm[0] + v[1] * nrm[1] + v[2] * nrm[2] > 0.0;
+                    let base = if side { hi } else { lo };
+                    base + 0.05 * (hi - lo) * rng.gen_range(-1.0..1.0)
+                })
+                .collect()
+        };
+        let spectral: Vec<Vec<f64>> = (0..6).map(|_| channel(-1.0, 1.0)).collect();
+        let sdf = vec![channel(0.0, 1.0)];
+        let ps = SolveParams {
+            alpha: 10.0,
+            ..Default::default()
+        };
+        let pd = SolveParams {
+            alpha: 1.0,
+            sigma: 4.0,
+            ..Default::default()
+        };
+        (g, spectral, sdf, ps, pd)
+    }
+
+    fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+    }
+
+    /// The shared-block path: the six-channel group gets [`solve`]'s bits (its lanes do
+    /// not see the seventh), the one-channel group [`solve`]'s weights and iterations and
+    /// its u to the single-precision CG's rounding (the block's lane against
+    /// `cg_f32`'s sliced layout), each with its own weights.
+    #[test]
+    fn groups_in_shared_blocks_are_each_group_alone() {
+        let (g, spectral, sdf, ps, pd) = two_groups();
+        let both = solve_groups(&g, &[(&spectral, &ps), (&sdf, &pd)], None).unwrap();
+        assert_eq!(both.len(), 2);
+        let alone_s = solve(&g, &spectral, &ps, None).unwrap();
+        let alone_d = solve(&g, &sdf, &pd, None).unwrap();
+        assert_eq!(both[0], alone_s, "the six-channel group, bit for bit");
+        assert_eq!(both[1].weights, alone_d.weights);
+        assert_ne!(
+            both[1].weights, both[0].weights,
+            "each group its own weights"
+        );
+        assert_eq!(both[1].log[0].iterations, alone_d.log[0].iterations);
+        assert_eq!(both[1].log[0].inner, alone_d.log[0].inner);
+        let d = max_abs_diff(&both[1].u[0], &alone_d.u[0]);
+        assert!(
+            d <= 1e-6,
+            "sdf channel: max difference {d:e} (data in [0, 1])"
+        );
+        // and it is not the trivial u = f: the solve did something
+        assert!(max_abs_diff(&both[1].u[0], &sdf[0]) > 1e-3);
+        for (a, b) in both[1].log[0].energy.iter().zip(&alone_d.log[0].energy) {
+            assert!((a - b).abs() <= 1e-6 * b.abs(), "J {a} vs {b}");
+        }
+    }
+
+    /// Groups that do not share an iteration (another outer count, the coupled mode)
+    /// are each solved by [`solve`], bit for bit; no group is an empty answer; bad
+    /// input in any group is [`solve`]'s error.
+    #[test]
+    fn groups_without_a_shared_iteration_fall_back_to_solve() {
+        let (g, spectral, sdf, ps, pd) = two_groups();
+        let other_outer = SolveParams {
+            scheme: Scheme::Irls {
+                outer: 2,
+                cg_max: 100,
+            },
+            ..pd.clone()
+        };
+        let joint = SolveParams {
+            coupling: Coupling::Joint,
+            ..ps.clone()
+        };
+        for (a, b) in [(&ps, &other_outer), (&joint, &pd)] {
+            let both = solve_groups(&g, &[(&spectral, a), (&sdf, b)], None).unwrap();
+            assert_eq!(both[0], solve(&g, &spectral, a, None).unwrap());
+            assert_eq!(both[1], solve(&g, &sdf, b, None).unwrap());
+        }
+        assert!(solve_groups(&g, &[], None).unwrap().is_empty());
+        let mut nan = sdf.clone();
+        nan[0][7] = f64::NAN;
+        assert!(matches!(
+            solve_groups(&g, &[(&spectral, &ps), (&nan, &pd)], None),
+            Err(Error::Input(_))
+        ));
+        let bad = SolveParams {
+            p: -1.0,
+            ..pd.clone()
+        };
+        assert!(matches!(
+            solve_groups(&g, &[(&spectral, &ps), (&sdf, &bad)], None),
+            Err(Error::Param(_))
+        ));
     }
 }

@@ -477,14 +477,14 @@ macro_rules! lay {
 impl FeatureFlags {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; feature, affinity_sigma, rays, cone, ray_backend; d, eigs);
+        lay!(p, set, self; feature, affinity_sigma, cone, ray_backend; d, eigs, rays);
     }
 }
 
 impl SolveFlags {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; p, beta, boundary_sigma, tol, max_iter, scheme, outer, cg_max, coupling; alpha);
+        lay!(p, set, self; p, beta, boundary_sigma, tol, max_iter, scheme, cg_max, coupling; alpha, outer);
     }
 }
 
@@ -512,7 +512,7 @@ impl SpectraArgs {
 impl SdfArgs {
     /// Lays the given flags over `p`; pushes their parameter names onto `set`.
     pub fn apply(&self, p: &mut Params, set: &mut Vec<&'static str>) {
-        lay!(p, set, self; rays, cone, ray_backend;);
+        lay!(p, set, self; cone, ray_backend; rays);
     }
 }
 
@@ -651,7 +651,17 @@ mod tests {
         assert!(help("boundary_sigma").ends_with(&format!("[default: {}]", d.boundary_sigma)));
         assert!(help("affinity_sigma").ends_with(&format!("[default: {}]", d.affinity_sigma)));
         assert!(help("eigs").ends_with("[default: d, the spectral channels used]"));
-        assert_eq!((d.eigs(), d.part(Feature::Spectral).eigs()), (8, 8));
+        // spectral+sdf computes the 6 pairs it reads, the spectral mode its 8
+        assert_eq!((d.eigs(), d.part(Feature::Spectral).eigs()), (6, 6));
+        let spectral = Params {
+            feature: Feature::Spectral,
+            ..Params::default()
+        };
+        assert_eq!(spectral.eigs(), 8);
+        assert!(
+            help("d").ends_with("[default: 6 for spectral+sdf, 8 for spectral (at most --eigs)]")
+        );
+        assert!(help("rays").ends_with("[default: 10 for spectral+sdf, 24 for sdf]"));
         assert!(help("restarts").ends_with(&format!("[default: {}]", d.restarts)));
         assert!(help("k_max").ends_with(&format!("[default: {}]", d.k_max)));
         assert!(help("k_penalty").ends_with(&format!("[default: {}]", d.k_penalty)));

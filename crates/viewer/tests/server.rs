@@ -208,7 +208,7 @@ fn step_2_through_the_server_equals_segment() {
 fn sdf_step_2_equals_segment_too() {
     let p = Params {
         feature: Feature::Sdf,
-        rays: 8,
+        rays: Some(8),
         k: Some(pipeline::params::KChoice::Fixed(3)),
         ..Params::default()
     };

@@ -51,6 +51,22 @@ pub struct RunSummary {
     pub seconds: f64,
 }
 
+/// `items` in the order the workers take them: within each variant (variants in order,
+/// so that two workers rarely need the same mesh's artifacts at once), the largest mesh
+/// file first. Why: the items are independent and each is written on its own, so only
+/// the wall time depends on the order; taking the longest jobs first keeps a long mesh
+/// from running alone at the end (the longest-processing-time rule). File size stands in
+/// for the work; an unreadable file counts as empty (its item fails when it runs).
+fn largest_first(plan: &Plan, mut items: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
+    let size: Vec<u64> = plan
+        .meshes
+        .iter()
+        .map(|m| std::fs::metadata(&m.path).map_or(0, |md| md.len()))
+        .collect();
+    items.sort_by_key(|&(v, m)| (v, std::cmp::Reverse(size[m])));
+    items
+}
+
 /// Runs a plan (or one shard of it): meshes in parallel on the current rayon pool, a
 /// progress line per finished mesh on stderr, one failing mesh reported and the rest
 /// completed. Writes per-mesh outputs and rows, then the tables, `report.md` and
@@ -66,7 +82,7 @@ pub fn run(
     cache: &Cache,
     on_stage: Option<OnStage>,
 ) -> Result<RunSummary> {
-    let items = plan.items(shard);
+    let items = largest_first(plan, plan.items(shard));
     let total = items.len();
     // temporaries of an earlier run killed mid-write (its process is gone)
     mesh_io::remove_stale_temporaries(&plan.out);
@@ -355,5 +371,28 @@ mod tests {
         run.get(stages::Stage::Labels).unwrap();
         assert_eq!(dry(&cache)[0].freshness, Freshness::Fresh);
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Within each variant, the largest mesh file first; variants stay in order, and
+    /// every item is there once.
+    #[test]
+    fn items_run_largest_mesh_first_within_each_variant() {
+        let base = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures");
+        let text = "[meshes]\npaths = [\"cube.obj\", \"snowman.off\", \"dumbbell.ply\"]\n[params]\nfeature = \"sdf\"\n[sweep]\nrays = [4, 6]\n";
+        let p = plan(parse(text, "t.toml").unwrap(), &base).unwrap();
+        let size = |m: usize| std::fs::metadata(&p.meshes[m].path).unwrap().len();
+        let items = largest_first(&p, p.items(None));
+        assert_eq!(items.len(), 6);
+        let mut sorted = items.clone();
+        sorted.sort();
+        let mut all = p.items(None);
+        all.sort();
+        assert_eq!(sorted, all);
+        for w in items.windows(2) {
+            let ((v0, m0), (v1, m1)) = (w[0], w[1]);
+            assert!(v0 < v1 || (v0 == v1 && size(m0) >= size(m1)), "{items:?}");
+        }
+        // the fixtures' sizes differ, so the order is not the manifest's
+        assert_ne!(items, p.items(None));
     }
 }
