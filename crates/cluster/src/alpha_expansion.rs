@@ -13,6 +13,12 @@
 //!   `w` and `i -> j` of `w` (exact on all four cases: `w, w, w, 0`);
 //! - with `l_j = a` (fixed): `i -> sink` of `w` (paid when `i` keeps its label).
 //!
+//! Each move's max-flow is [`FlowGraph::min_cut_presolved`]: the terminal residuals are
+//! first merged along a spanning forest (an exact reparametrisation), which on the crease
+//! refinement's networks (data terms about 500 times smaller than a boundary edge's
+//! weight) took the benchmark's labels stage from 14.2-14.4 to 8.5-10.0 s summed, every
+//! `.seg` the same.
+//!
 //! Moves cycle over the labels until one whole cycle lowers E by no more than a relative
 //! 1e-12, or `max_cycles`; a move is kept only when it lowers the exactly recomputed E,
 //! so E never rises. The local minimum is within a factor 2 of the global one (Potts), and
@@ -149,7 +155,7 @@ impl Potts<'_> {
                 }
             }
         }
-        let (_, source_side) = g.min_cut();
+        let (_, source_side) = g.min_cut_presolved();
         labels
             .iter()
             .zip(&idx)

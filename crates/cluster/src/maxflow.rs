@@ -11,6 +11,10 @@
 //! (the distance/timestamp heuristic of Kolmogorov's `maxflow` 3.0). Every loop is
 //! iterative: path length is bounded by memory, not by the thread's stack.
 //!
+//! [`FlowGraph::min_cut_presolved`] first merges the terminal residuals along a
+//! breadth-first spanning forest in one pass (an exact reparametrisation, see there),
+//! for networks whose terminal capacities are small against their arcs.
+//!
 //! Terminal edges are kept as one signed residual per node (`source -> i` minus
 //! `i -> sink`; the smaller of the two is flow already). Capacities are `f64` (any units,
 //! all the same); a residual of at most `1e-12 x` the largest capacity counts as
@@ -149,13 +153,117 @@ impl FlowGraph {
     /// on the source side of a minimum cut (the nodes reachable from the source in the
     /// residual graph). Consumes the capacities: call once.
     pub fn min_cut(&mut self) -> (f64, Vec<bool>) {
+        self.init_terminals();
+        self.search()
+    }
+
+    /// [`FlowGraph::min_cut`] after one pass that moves every node's terminal residual
+    /// toward the root of a breadth-first spanning forest, as far as the arcs' residual
+    /// capacities allow, leaves first: a source residual `e` of node `c` with parent `p`
+    /// is sent along `c -> p` (the arc loses `m = min(e, cap)`, its reverse gains it,
+    /// `c`'s residual loses `m` and `p`'s gains it), a sink residual is drawn along
+    /// `p -> c` the same way, and where a source and a sink residual meet at one node the
+    /// smaller is flow. Each such push is a reparametrisation: every s-t cut's capacity
+    /// changes by the same constant (the flow completed), checked case by case on the
+    /// two sides of `c` and `p`, so the minimum cuts are those of the network as built
+    /// and the flow value is the same (tested against brute force).
+    ///
+    /// Why: in the expansion moves of the crease refinement every node has a terminal
+    /// residual that is small against its arcs, so the search trees of
+    /// [`FlowGraph::min_cut`] move the residuals one node at a time along paths as long as
+    /// the parts (mesh 318, K = 6: 43.8k augmentations of 190 steps on average in one
+    /// move); the pass merges them in one sweep, and the search then augments from the
+    /// few nodes where residuals were left (a root, or below an arc the pass saturated).
+    /// The cut returned may be another minimum cut than [`FlowGraph::min_cut`]'s when
+    /// several exist.
+    pub fn min_cut_presolved(&mut self) -> (f64, Vec<bool>) {
+        self.init_terminals();
+        self.merge_residuals_along_forest();
+        self.search()
+    }
+
+    /// Both terminal edges of a node carry their smaller capacity as flow at once; the
+    /// rest is the node's signed residual `tr_cap` (source > 0, sink < 0).
+    fn init_terminals(&mut self) {
         let n = self.n();
-        let eps = 1e-12 * self.max_cap;
-        // both terminal edges of a node carry their smaller capacity as flow at once
         self.flow = (0..n).map(|i| self.to_source[i].min(self.to_sink[i])).sum();
         self.tr_cap = (0..n)
             .map(|i| self.to_source[i] - self.to_sink[i])
             .collect();
+    }
+
+    /// The pass of [`FlowGraph::min_cut_presolved`]: a breadth-first forest over the arcs
+    /// with residual capacity in either direction (roots in node order), then each node,
+    /// deepest first, hands its residual to its parent within the arc's capacity.
+    fn merge_residuals_along_forest(&mut self) {
+        let n = self.n();
+        let eps = 1e-12 * self.max_cap;
+        // parent arc (node -> parent) of each node in BFS order; NONE for a root
+        let mut parent = vec![NONE; n];
+        let mut seen = vec![false; n];
+        let mut order: Vec<u32> = Vec::with_capacity(n);
+        for r in 0..n {
+            if seen[r] {
+                continue;
+            }
+            seen[r] = true;
+            let start = order.len();
+            order.push(r as u32);
+            let mut k = start;
+            while k < order.len() {
+                let i = order[k] as usize;
+                k += 1;
+                let mut e = self.head[i];
+                while e != NONE {
+                    let a = e as usize;
+                    let arc = self.arcs[a];
+                    let j = arc.to as usize;
+                    if !seen[j] && (arc.cap > eps || self.arcs[a ^ 1].cap > eps) {
+                        seen[j] = true;
+                        // the arc j -> i is the reverse of i -> j
+                        parent[j] = (a ^ 1) as u32;
+                        order.push(j as u32);
+                    }
+                    e = arc.next;
+                }
+            }
+        }
+        for &c in order.iter().rev() {
+            let c = c as usize;
+            let a = parent[c];
+            if a == NONE {
+                continue;
+            }
+            let a = a as usize;
+            let p = self.arcs[a].to as usize;
+            let t = self.tr_cap[c];
+            // a source residual goes up c -> p, a sink residual is drawn down p -> c
+            let m = if t > eps {
+                t.min(self.arcs[a].cap)
+            } else if t < -eps {
+                -((-t).min(self.arcs[a ^ 1].cap))
+            } else {
+                0.0
+            };
+            if m == 0.0 || !(m.abs() > eps) {
+                continue;
+            }
+            self.arcs[a].cap -= m;
+            self.arcs[a ^ 1].cap += m;
+            self.tr_cap[c] -= m;
+            let before = self.tr_cap[p];
+            self.tr_cap[p] += m;
+            // a source and a sink residual meeting at p: the smaller is flow
+            if before * m < 0.0 {
+                self.flow += before.abs().min(m.abs());
+            }
+        }
+    }
+
+    /// The Boykov-Kolmogorov searches from the terminal residuals in `tr_cap`.
+    fn search(&mut self) -> (f64, Vec<bool>) {
+        let n = self.n();
+        let eps = 1e-12 * self.max_cap;
         let mut nodes = vec![
             Node {
                 ts: 0,
@@ -490,18 +598,21 @@ mod tests {
                     }
                 }
             }
-            let (f, side) = g.min_cut();
             let mut best = f64::INFINITY;
             for mask in 0..1u32 << n {
                 let s: Vec<bool> = (0..n).map(|i| mask >> i & 1 == 1).collect();
                 best = best.min(cut_value(n, &edges, &s));
             }
-            assert!(
-                (f - best).abs() < 1e-9 * (1.0 + best),
-                "trial {trial}: {f} vs {best}"
-            );
-            // the returned side is a minimum cut, and max flow = min cut
-            assert!((cut_value(n, &edges, &side) - best).abs() < 1e-9 * (1.0 + best));
+            // with and without the residual-merging pass
+            let mut h = g.clone();
+            for (f, side) in [g.min_cut(), h.min_cut_presolved()] {
+                assert!(
+                    (f - best).abs() < 1e-9 * (1.0 + best),
+                    "trial {trial}: {f} vs {best}"
+                );
+                // the returned side is a minimum cut, and max flow = min cut
+                assert!((cut_value(n, &edges, &side) - best).abs() < 1e-9 * (1.0 + best));
+            }
         }
     }
 
@@ -533,13 +644,18 @@ mod tests {
                     edges.push((j, i, b));
                 }
             }
-            let (f, side) = g.min_cut();
-            let cut = cut_value(n, &edges, &side);
-            assert!(
-                (f - cut).abs() < 1e-9 * cut,
-                "{side_len}: flow {f} vs cut {cut}"
-            );
-            assert!(side.iter().any(|&x| x) && side.iter().any(|&x| !x));
+            let mut h = g.clone();
+            let plain = g.min_cut();
+            let merged = h.min_cut_presolved();
+            for (f, side) in [&plain, &merged] {
+                let cut = cut_value(n, &edges, side);
+                assert!(
+                    (f - cut).abs() < 1e-9 * cut,
+                    "{side_len}: flow {f} vs cut {cut}"
+                );
+                assert!(side.iter().any(|&x| x) && side.iter().any(|&x| !x));
+            }
+            assert!((plain.0 - merged.0).abs() < 1e-9 * plain.0);
         }
     }
 
@@ -606,5 +722,62 @@ mod tests {
         let (f, side) = g.min_cut();
         assert_eq!(f, 3.0);
         assert!(side[0] && !side[n - 1]);
+    }
+
+    /// The Potts moves' regime: terminal residuals tiny against the arcs (a 200 x 200
+    /// grid, residuals about 1e-3 of an arc, a weak seam down the middle). The merging
+    /// pass must give the same flow as the plain search and a cut of that capacity,
+    /// whichever way the residuals' signs fall.
+    #[test]
+    fn merging_residuals_keeps_the_flow_where_residuals_are_small() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let side_len = 200;
+        let n = side_len * side_len;
+        for bias in [-0.3, 0.0, 0.3] {
+            let mut g = FlowGraph::new(n);
+            let mut edges = Vec::new();
+            for i in 0..n {
+                let (r, c) = (i / side_len, i % side_len);
+                let x: f64 = rng.gen_range(-1.0..1.0) + if c < side_len / 2 { bias } else { -bias };
+                let (cs, ct) = if x > 0.0 {
+                    (1e-3 * x, 0.0)
+                } else {
+                    (0.0, -1e-3 * x)
+                };
+                g.add_terminal(i, cs, ct);
+                edges.push((n, i, cs));
+                edges.push((i, n + 1, ct));
+                for j in [
+                    (c + 1 < side_len).then(|| i + 1),
+                    (r + 1 < side_len).then(|| i + side_len),
+                ]
+                .into_iter()
+                .flatten()
+                {
+                    let w = if c + 1 == side_len / 2 && j == i + 1 {
+                        2e-3
+                    } else {
+                        1.0
+                    };
+                    g.add_edge(i, j, w, w);
+                    edges.push((i, j, w));
+                    edges.push((j, i, w));
+                }
+            }
+            let mut h = g.clone();
+            let (f0, s0) = g.min_cut();
+            let (f1, s1) = h.min_cut_presolved();
+            assert!(
+                (f0 - f1).abs() <= 1e-9 * f0.max(1e-300),
+                "bias {bias}: {f0} vs {f1}"
+            );
+            for s in [&s0, &s1] {
+                let cut = cut_value(n, &edges, s);
+                assert!(
+                    (cut - f0).abs() <= 1e-9 * f0,
+                    "bias {bias}: cut {cut} vs flow {f0}"
+                );
+            }
+        }
     }
 }
