@@ -245,7 +245,7 @@ impl FlowGraph {
             } else {
                 0.0
             };
-            if m == 0.0 || !(m.abs() > eps) {
+            if m.is_nan() || m.abs() <= eps {
                 continue;
             }
             self.arcs[a].cap -= m;

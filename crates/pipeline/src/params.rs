@@ -434,12 +434,13 @@ impl Params {
     /// spectral mode and [`DEFAULT_D_COMBINED`], 6, in spectral+sdf), at most `eigs` when
     /// that is given.
     ///
-    /// Why 6 in spectral+sdf: on the 304 benchmark meshes (12 rays) it scored 1-RI / HD
-    /// 0.1274 / 0.1215 against 0.1280 / 0.1214 with 8 channels (24 rays), at a third less
-    /// of the spectra and solve stages; and with the SDF channel its u* block is 7
-    /// channels, one eight-lane CG block (`smcmr_solve::solve_groups`). The spectral mode
-    /// keeps 8: at 6 it scored 0.1992 / 0.1940 against 0.1968 / 0.1907
-    /// (docs/results/README.md, "The default mode against 20x").
+    /// Why 6 in spectral+sdf: on the 304 benchmark meshes (24 rays) it scored 1-RI / HD
+    /// 0.1281 / 0.1220 against 0.1280 / 0.1214 with 8 channels, at a third less of the
+    /// spectra stage; and with the SDF channel its u* block is 7 channels, one eight-lane
+    /// CG block (`smcmr_solve::solve_groups`). A speed choice: on the tuning quarter it
+    /// was 0.002 worse in 1-RI (12 rays). The spectral mode keeps 8: at 6 it scored
+    /// 0.1992 / 0.1940 against 0.1968 / 0.1907 (docs/results/README.md, "The default
+    /// mode toward 20x").
     pub fn spectral_d(&self) -> usize {
         let d = self.d.unwrap_or(match self.feature {
             Feature::SpectralSdf => DEFAULT_D_COMBINED,
@@ -471,11 +472,12 @@ impl Params {
     /// SDF rays per cone in force: `rays`, else 24 (the sdf crate's default) in the sdf
     /// mode and [`DEFAULT_RAYS_COMBINED`], 12, in spectral+sdf.
     ///
-    /// Why 12 in spectral+sdf: there the SDF is one channel of seven beside the spectral
-    /// ones, and on the 304 benchmark meshes 12 rays scored within 0.001 of 24 (1-RI / HD
-    /// 0.1281 / 0.1220 against 0.1280 / 0.1214, both with 8 spectral channels) at 60 % of
-    /// the sdf stage (docs/results/README.md). The sdf mode keeps 24 (section "SDF ray
-    /// count").
+    /// Why 10 in spectral+sdf: there the SDF is one channel of seven beside the spectral
+    /// ones. On the tuning quarter (ids = 1 mod 4; d = 6, one CG block, 3 outer iterations)
+    /// 10 rays scored 1-RI / HD 0.1192 / 0.1204 against 0.1216 / 0.1228 with 8 and 0.1217
+    /// / 0.1227 with 12; on all 304 meshes 0.1282 / 0.1217 (24 rays, d = 8: 0.1280 /
+    /// 0.1214), at about half the sdf stage (docs/results/README.md, "The default mode
+    /// toward 20x"). The sdf mode keeps 24 (section "SDF ray count").
     pub fn rays(&self) -> usize {
         self.rays.unwrap_or(match self.feature {
             Feature::SpectralSdf => DEFAULT_RAYS_COMBINED,

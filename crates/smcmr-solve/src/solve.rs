@@ -295,7 +295,7 @@ fn irls_models(
 /// result of [`solve`] to within the early-stopped single-precision CG's rounding
 /// sensitivity (the block's lane against [`crate::cg_f32`]'s sliced layout; tested).
 /// Measured on the 304 benchmark meshes (spectral+sdf, 6 + 1 channels): see
-/// docs/results/README.md, "The default mode against 20x". Otherwise each group is
+/// docs/results/README.md, "The default mode toward 20x". Otherwise each group is
 /// solved by [`solve`].
 ///
 /// Shapes: every `f_g` has channels of `n = graph.n_vertices()` values; `beta_factor`

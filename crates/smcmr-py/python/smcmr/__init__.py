@@ -169,7 +169,7 @@ def curvature(V: Any, F: Any, cache: Optional[PathLike] = None) -> np.ndarray:
 def spectra(V: Any, F: Any, k: int = 8, affinity_sigma: float = 0.5,
             cache: Optional[PathLike] = None) -> Tuple[np.ndarray, np.ndarray]:
     """The ``k`` smallest non-trivial eigenpairs of the affinity Laplacian (2.1)-(2.2)
-    (the CLI's ``--eigs``, whose default is the 8 spectral channels step 1 reads; the
+    (the CLI's ``--eigs``, whose default is the spectral channels step 1 reads: 8 in the spectral mode, 6 in spectral+sdf; the
     paper computes 15); the constant eigenvector is left out.
 
     Returns
@@ -218,7 +218,8 @@ def solve(V: Any, F: Any, f: Any, return_log: bool = False, **params: Any) -> An
         Solver parameters: ``p``, ``alpha`` (default 10, or 1 with ``feature="sdf"``),
         ``beta`` (> 0: adaptive, reads the mesh's curvature), ``boundary_sigma``, ``tol``,
         ``scheme`` ("irls", "pfb", "exact"), ``outer``, ``cg_max`` (irls), ``max_iter``
-        (pfb, exact), ``feature`` (only selects alpha's default). Any other parameter
+        (pfb, exact), ``feature`` (only selects the defaults of alpha and of outer: 3 with
+        ``feature="spectral"`` or ``"sdf"``, 2 otherwise). Any other parameter
         raises ValueError.
 
     Returns
