@@ -528,11 +528,11 @@ mod tests {
                 outer: 2,
                 cg_max: 100,
             },
-            ..pd.clone()
+            ..pd
         };
         let joint = SolveParams {
             coupling: Coupling::Joint,
-            ..ps.clone()
+            ..ps
         };
         for (a, b) in [(&ps, &other_outer), (&joint, &pd)] {
             let both = solve_groups(&g, &[(&spectral, a), (&sdf, b)], None).unwrap();
@@ -546,10 +546,7 @@ mod tests {
             solve_groups(&g, &[(&spectral, &ps), (&nan, &pd)], None),
             Err(Error::Input(_))
         ));
-        let bad = SolveParams {
-            p: -1.0,
-            ..pd.clone()
-        };
+        let bad = SolveParams { p: -1.0, ..pd };
         assert!(matches!(
             solve_groups(&g, &[(&spectral, &ps), (&sdf, &bad)], None),
             Err(Error::Param(_))
