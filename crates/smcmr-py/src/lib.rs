@@ -566,7 +566,12 @@ fn py_solve<'py>(
             "f has {rows} rows, but V has {n} vertices"
         )));
     }
-    let (p, names) = params_from(params)?;
+    let (mut p, names) = params_from(params)?;
+    // f is any array: without `feature`, the spectral mode's solve defaults (alpha 10,
+    // 3 outer iterations), as `smcmr solve --spectra` implies that mode
+    if !names.iter().any(|n| n == "feature") {
+        p.feature = pipeline::params::Feature::Spectral;
+    }
     for name in &names {
         if name == "d" {
             return Err(value_error(

@@ -185,7 +185,10 @@ def test_stage_function_defaults_are_the_pipeline_defaults():
     V, F = uv_sphere()
     used = smcmr.segment(V, F, k=2).params
     default = lambda fn, name: inspect.signature(fn).parameters[name].default
-    assert default(smcmr.sdf, "rays") == used["rays"]
+    # sdf() computes the sdf mode's field: 24 rays; the default spectral+sdf casts 10
+    sdf_mode = smcmr.segment(V, F, k=2, feature="sdf").params
+    assert default(smcmr.sdf, "rays") == sdf_mode["rays"] == 24
+    assert used["rays"] == 10
     assert default(smcmr.sdf, "cone") == used["cone"]
     assert default(smcmr.spectra, "affinity_sigma") == used["affinity_sigma"]
     assert default(smcmr.cluster, "restarts") == used["restarts"]

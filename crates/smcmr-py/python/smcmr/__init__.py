@@ -218,8 +218,8 @@ def solve(V: Any, F: Any, f: Any, return_log: bool = False, **params: Any) -> An
         Solver parameters: ``p``, ``alpha`` (default 10, or 1 with ``feature="sdf"``),
         ``beta`` (> 0: adaptive, reads the mesh's curvature), ``boundary_sigma``, ``tol``,
         ``scheme`` ("irls", "pfb", "exact"), ``outer``, ``cg_max`` (irls), ``max_iter``
-        (pfb, exact), ``feature`` (only selects the defaults of alpha and of outer: 3 with
-        ``feature="spectral"`` or ``"sdf"``, 2 otherwise). Any other parameter
+        (pfb, exact), ``feature`` (default "spectral"; only selects the defaults of alpha,
+        1 with "sdf", and of outer, 2 with "spectral+sdf", else 3). Any other parameter
         raises ValueError.
 
     Returns
