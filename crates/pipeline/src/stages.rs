@@ -1288,11 +1288,7 @@ fn solve<'g>(
     if let Some(h) = h.filter(|_| p.beta > 0.0) {
         inputs.push(h.header.digest.clone());
     }
-    let mut sp = p.solve_params();
-    if p.d() == 1 {
-        // one channel: joint is separate (the same functional), so share its cache entry
-        sp.coupling = smcmr_solve::Coupling::Separate;
-    }
+    let sp = stage_solve_params(p);
     // `sp` serialises `coupling` only when joint: separate keys are those made before it
     let key = key(
         Stage::Solve,
@@ -1315,6 +1311,16 @@ fn solve<'g>(
     })
 }
 
+/// The solver parameters stage `solve` runs and keys by under `p`: one channel's joint
+/// coupling is the separate one (the same functional), so both share a cache entry.
+fn stage_solve_params(p: &Params) -> smcmr_solve::SolveParams {
+    let mut sp = p.solve_params();
+    if p.d() == 1 {
+        sp.coupling = smcmr_solve::Coupling::Separate;
+    }
+    sp
+}
+
 /// Stage `solve` of a combined feature: each part `(artifact, params)` minimised with its
 /// own functionals as in its own mode, all parts in one [`smcmr_solve::solve_groups`]
 /// (their channels share the CG blocks), the u* channels stacked, each named
@@ -1333,17 +1339,8 @@ fn solve_parts<'g>(
     if let Some(h) = h.filter(|_| p.beta > 0.0) {
         inputs.push(h.header.digest.clone());
     }
-    let sps: Vec<smcmr_solve::SolveParams> = parts
-        .iter()
-        .map(|(_, pp)| {
-            let mut sp = pp.solve_params();
-            if pp.d() == 1 {
-                // one channel: joint is separate (the same functional), as in `solve`
-                sp.coupling = smcmr_solve::Coupling::Separate;
-            }
-            sp
-        })
-        .collect();
+    let sps: Vec<smcmr_solve::SolveParams> =
+        parts.iter().map(|(_, pp)| stage_solve_params(pp)).collect();
     let key = key(
         Stage::Solve,
         json!({
